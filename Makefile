@@ -1,0 +1,32 @@
+# Two commands: `make repro` (set-up + dvc repro on the default profile) and
+# `make test` (set-up + every test, including the toy-pipeline hash check).
+PROFILE ?= default
+VENV := .venv
+BIN := $(VENV)/bin
+export PATH := $(CURDIR)/$(BIN):$(PATH)
+
+.PHONY: setup repro test test-fast bench doctor lint profile
+
+setup:
+	@bash scripts/setup.sh
+
+profile: setup
+	@$(BIN)/python -m hypertasr profile $(PROFILE)
+
+repro: profile
+	$(BIN)/dvc repro
+
+doctor: setup
+	@$(BIN)/python -m hypertasr doctor
+
+test: setup
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests
+
+test-fast: setup
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not sim and not e2e" tests
+
+bench: setup
+	$(BIN)/python -m hypertasr.bench
+
+lint: setup
+	$(BIN)/ruff check src stages tests

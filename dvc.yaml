@@ -1,0 +1,67 @@
+# The HyperTASR reproduction DAG.  Every stage lists its script, the src/
+# modules it imports, its data, and exactly the params keys it reads.  The
+# environment settings that change results (thread counts, CPU instruction
+# set, llvmpipe vector width) are part of each cmd so they enter dvc.lock.
+stages:
+  demos:
+    foreach: ${tasks}
+    do:
+      cmd: >-
+        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
+        PYTHONHASHSEED=0 python stages/demos.py --task ${item}
+      deps:
+        - stages/demos.py
+        - src/hypertasr/sim
+        - src/hypertasr/data/demos.py
+        - src/hypertasr/config.py
+        - src/hypertasr/stage.py
+        - src/hypertasr/io.py
+      params:
+        - profile
+        - demos
+      outs:
+        - data/demos/${item}
+  keyposes:
+    foreach: ${tasks}
+    do:
+      cmd: >-
+        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
+        PYTHONHASHSEED=0 python stages/keyposes.py --task ${item}
+      deps:
+        - stages/keyposes.py
+        - data/demos/${item}
+        - src/hypertasr/sim
+        - src/hypertasr/data/keyposes.py
+        - src/hypertasr/data/keyframes.py
+        - src/hypertasr/data/trajectories.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/config.py
+        - src/hypertasr/stage.py
+        - src/hypertasr/io.py
+      params:
+        - profile
+        - keyposes
+      outs:
+        - data/keyposes/${item}
+  dataset:
+    cmd: >-
+      env OMP_NUM_THREADS=1 PYTHONHASHSEED=0 python stages/dataset.py
+    deps:
+      - stages/dataset.py
+      - data/keyposes
+      - src/hypertasr/data/composition.py
+      - src/hypertasr/report/tables.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/sim/tasks
+    params:
+      - profile
+      - tasks
+    outs:
+      # Reports are committed to git (reviewers read them without DVC), so
+      # they are the one kind of output kept out of the DVC cache.
+      - reports/tables/dataset.md:
+          cache: false
+      - reports/tables/dataset.tex:
+          cache: false

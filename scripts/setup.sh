@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Idempotent set-up: apt packages for software Vulkan, a virtual environment,
+# torch first, then the pinned project.  Quick when everything is in place.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+VENV=${VENV:-.venv}
+PY=${PYTHON:-python3.11}
+STAMP="$VENV/.setup-stamp"
+
+need_apt() {
+  command -v vulkaninfo >/dev/null 2>&1 || return 0
+  dpkg -s mesa-vulkan-drivers >/dev/null 2>&1 || return 0
+  local v
+  v=$(dpkg-query -W -f='${Version}' mesa-vulkan-drivers)
+  dpkg --compare-versions "$v" ge 24.3 || return 0
+  command -v chromium >/dev/null 2>&1 || return 0
+  return 1
+}
+
+if need_apt; then
+  echo "[setup] installing apt packages (software Vulkan, Mesa >= 24.3, chromium)"
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  debver=$(cut -d. -f1 /etc/debian_version)
+  target=()
+  if [ "$debver" = 12 ]; then
+    if ! grep -rqs bookworm-backports /etc/apt/sources.list /etc/apt/sources.list.d/; then
+      echo "deb http://deb.debian.org/debian bookworm-backports main" | $SUDO tee /etc/apt/sources.list.d/bookworm-backports.list >/dev/null
+    fi
+    target=(-t bookworm-backports)
+  fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${target[@]}" mesa-vulkan-drivers libvulkan1 >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq vulkan-tools libegl1 libgl1 chromium fonts-dejavu-core >/dev/null
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating virtual environment $VENV"
+  $PY -m venv "$VENV"
+fi
+
+hash_inputs=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
+if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$hash_inputs" ]; then
+  exit 0
+fi
+echo "[setup] installing python packages"
+"$VENV/bin/pip" install -q --upgrade "pip<25" wheel
+# torch first, so nothing pulls a CUDA build.
+"$VENV/bin/pip" install -q torch==2.13.0
+"$VENV/bin/pip" install -q -e ".[dev]"
+echo "$hash_inputs" > "$STAMP"
+echo "[setup] done"

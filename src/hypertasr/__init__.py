@@ -1,0 +1,1 @@
+"""HyperTASR reproduction on ManiSkill3."""

@@ -1,0 +1,38 @@
+"""`python -m hypertasr {doctor, profile NAME, validate}`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="hypertasr", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    sub.add_parser("doctor", help="print versions and render one RGB-D frame")
+    pp = sub.add_parser("profile", help="write params.yaml from a profile (default, toy, paper)")
+    pp.add_argument("name")
+    pv = sub.add_parser("validate", help="validate a params file")
+    pv.add_argument("path", nargs="?", default="params.yaml")
+    args = p.parse_args(argv)
+    if args.cmd == "doctor":
+        from hypertasr.doctor import doctor
+
+        return doctor()
+    from hypertasr.config import ParamsError, load_params
+    from hypertasr.profiles import write_params
+
+    try:
+        if args.cmd == "profile":
+            print(f"wrote {write_params(args.name)} (profile {args.name})")
+        else:
+            load_params(args.path)
+            print(f"{args.path}: ok")
+    except ParamsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,164 @@
+"""Typed, validated params.
+
+Every params section is a frozen dataclass.  ``load_params`` reads
+``params.yaml`` (or any profile), rejects unknown keys and out-of-range values
+with an error that names the offending key, and returns a :class:`Params`.
+It runs before any simulator or model is built, so a bad file never touches
+existing outputs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+T = TypeVar("T")
+
+
+class ParamsError(ValueError):
+    """A params file that does not fit the schema.  The message names the key."""
+
+
+def _check(cond: bool, key: str, msg: str) -> None:
+    if not cond:
+        raise ParamsError(f"params key '{key}': {msg}")
+
+
+@dataclass(frozen=True)
+class DemoParams:
+    per_task: int = 20
+    """Successful demonstrations to record per task (the paper uses 20)."""
+    seed_start: int = 10_000_000
+    """First demo seed.  Demo seeds live in [seed_start, seed_start + 1e6); eval seeds below 1e6."""
+    max_attempts: int = 200
+    """Give up on a task after this many solver attempts (failed seeds are skipped and recorded)."""
+    max_steps: int = 400
+    """Control-step limit per episode during demo generation."""
+
+    def validate(self, key: str) -> None:
+        _check(self.per_task > 0, f"{key}.per_task", f"must be > 0, got {self.per_task}")
+        _check(self.per_task <= 10_000, f"{key}.per_task", f"must be <= 10000, got {self.per_task}")
+        _check(self.seed_start >= 1_000_000, f"{key}.seed_start",
+               f"must be >= 1000000 so demo seeds never meet eval seeds, got {self.seed_start}")
+        _check(self.max_attempts >= self.per_task, f"{key}.max_attempts",
+               f"must be >= per_task ({self.per_task}), got {self.max_attempts}")
+        _check(50 <= self.max_steps <= 5000, f"{key}.max_steps", f"must be in [50, 5000], got {self.max_steps}")
+
+
+@dataclass(frozen=True)
+class KeyposeParams:
+    image_size: int = 128
+    """Square front-camera resolution for RGB-D at keyframes (GNFactor uses 128)."""
+    stop_velocity: float = 0.1
+    """Joint-speed threshold of the PerAct/GNFactor stopped test (rad/s)."""
+    stop_buffer: int = 4
+    """Frames a stop must be separated from the previous keyframe."""
+    depth_max: float = 2.0
+    """Depth beyond this (metres) is treated as background and dropped from point clouds."""
+
+    def validate(self, key: str) -> None:
+        _check(16 <= self.image_size <= 512 and self.image_size % 8 == 0, f"{key}.image_size",
+               f"must be a multiple of 8 in [16, 512], got {self.image_size}")
+        _check(0 < self.stop_velocity <= 10, f"{key}.stop_velocity", f"must be in (0, 10], got {self.stop_velocity}")
+        _check(0 <= self.stop_buffer <= 100, f"{key}.stop_buffer", f"must be in [0, 100], got {self.stop_buffer}")
+        _check(0.1 <= self.depth_max <= 20, f"{key}.depth_max", f"must be in [0.1, 20], got {self.depth_max}")
+
+
+@dataclass(frozen=True)
+class Params:
+    profile: str = "default"
+    """Name of the profile these params came from; recorded in every output."""
+    tasks: tuple[str, ...] = ()
+    """Tasks of the suite to run (see hypertasr.sim.suite.TASKS)."""
+    demos: DemoParams = field(default_factory=DemoParams)
+    keyposes: KeyposeParams = field(default_factory=KeyposeParams)
+
+    def validate(self, key: str) -> None:
+        from hypertasr.sim.registry import TASK_NAMES
+
+        _check(len(self.tasks) > 0, "tasks", "must name at least one task")
+        for i, t in enumerate(self.tasks):
+            _check(t in TASK_NAMES, f"tasks[{i}]", f"unknown task '{t}'; known: {', '.join(TASK_NAMES)}")
+        _check(len(set(self.tasks)) == len(self.tasks), "tasks", "lists a task twice")
+        _check(self.profile.replace("_", "").isalnum(), "profile", f"must be a plain name, got {self.profile!r}")
+
+
+def _coerce(value: Any, tp: Any, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        _check(isinstance(value, Mapping), key, f"must be a mapping, got {type(value).__name__}")
+        return from_dict(tp, value, key)
+    if origin is tuple:
+        _check(isinstance(value, (list, tuple)), key, f"must be a list, got {type(value).__name__}")
+        (item_tp, _ellipsis) = typing.get_args(tp)
+        return tuple(_coerce(v, item_tp, f"{key}[{i}]") for i, v in enumerate(value))
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(value, args[0], key)
+    if tp is float:
+        _check(isinstance(value, (int, float)) and not isinstance(value, bool), key,
+               f"must be a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        _check(isinstance(value, int) and not isinstance(value, bool), key, f"must be an integer, got {value!r}")
+        return value
+    if tp is bool:
+        _check(isinstance(value, bool), key, f"must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        _check(isinstance(value, str), key, f"must be a string, got {value!r}")
+        return value
+    if origin is dict:
+        _check(isinstance(value, Mapping), key, f"must be a mapping, got {type(value).__name__}")
+        _k_tp, v_tp = typing.get_args(tp)
+        return {k: _coerce(v, v_tp, f"{key}.{k}") for k, v in value.items()}
+    return value
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any], key: str = "") -> T:
+    """Build dataclass ``cls`` from ``data``; unknown keys and bad values raise ParamsError."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for k in data:
+        full = f"{key}.{k}" if key else str(k)
+        _check(k in names, full, f"unknown key; known keys here: {', '.join(sorted(names))}")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            full = f"{key}.{f.name}" if key else f.name
+            kwargs[f.name] = _coerce(data[f.name], hints[f.name], full)
+    obj = cls(**kwargs)
+    validate = getattr(obj, "validate", None)
+    if validate is not None:
+        validate(key)
+    return obj
+
+
+def load_params(path: str | Path = "params.yaml") -> Params:
+    """Read and validate a params file.  Raises ParamsError naming the bad key."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParamsError(f"params file '{path}' does not exist")
+    data = yaml.safe_load(path.read_text()) or {}
+    _check(isinstance(data, Mapping), "<root>", "params file must be a mapping")
+    return from_dict(Params, data)
+
+
+def to_dict(obj: Any) -> Any:
+    """Plain-data view of a params dataclass (tuples become lists), for writing YAML/JSON."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [to_dict(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
+    return obj

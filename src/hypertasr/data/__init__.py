@@ -1,0 +1,1 @@
+"""Data: demos, keyframes, keypose samples."""

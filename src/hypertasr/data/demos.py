@@ -1,0 +1,101 @@
+"""Demo generation by motion planning (stage ``demos@<task>``).
+
+Writes, into ``out_dir``:
+
+- ``trajectory.h5`` / ``trajectory.json``: ManiSkill's trajectory format with
+  env states, readable by ``python -m mani_skill.trajectory.replay_trajectory``;
+  each episode entry of the json also carries ``variation`` and ``instruction``;
+- ``episodes.json``: per-episode metadata (task, seed, variation, instruction,
+  steps, the solver's planner targets) and every skipped seed with its reason.
+
+Outputs are written to a sibling temp folder and moved into place only when
+the stage succeeds, so a failure never leaves a half-written dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hypertasr.config import DemoParams
+from hypertasr.io import write_json
+from hypertasr.sim.registry import get_task
+
+log = logging.getLogger(__name__)
+
+
+def demo_seeds(params: DemoParams):
+    """Demo seeds in order: seed_start, seed_start + 1, ... (at most max_attempts)."""
+    return range(params.seed_start, params.seed_start + params.max_attempts)
+
+
+def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: str = "") -> dict:
+    """Record ``params.per_task`` successful demos of ``task``; returns a summary dict."""
+    from mani_skill.utils.wrappers.record import RecordEpisode
+
+    from hypertasr.sim.make import make_env
+    from hypertasr.sim.solvers import run_solver
+
+    get_task(task)
+    out_dir = Path(out_dir)
+    tmp = out_dir.with_name(out_dir.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+
+    env = make_env(task, render=False, max_steps=params.max_steps)
+    env = RecordEpisode(
+        env, str(tmp), trajectory_name="trajectory", save_video=False, save_on_reset=False,
+        record_env_state=True, source_type="motionplanning", source_desc="hypertasr scripted solver",
+    )
+    episodes, skipped = [], []
+    bar = tqdm(total=params.per_task, desc=f"demos {task}", unit="demo")
+    for seed in demo_seeds(params):
+        if len(episodes) == params.per_task:
+            break
+        res = run_solver(env, task, seed)
+        u = env.unwrapped
+        if res.success:
+            env.flush_trajectory()
+            episodes.append(
+                dict(
+                    episode_id=len(episodes), task=task, seed=seed, variation=u.variation_index,
+                    instruction=u.instruction, steps=res.steps,
+                    planner_targets=[asdict(t) for t in res.targets],
+                )
+            )
+            bar.update(1)
+        else:
+            env.flush_trajectory(save=False)
+            skipped.append(dict(seed=seed, reason=res.reason))
+            log.info("%s: seed %d skipped (%s)", task, seed, res.reason)
+    bar.close()
+    env.close()
+    if len(episodes) < params.per_task:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise RuntimeError(
+            f"{task}: only {len(episodes)} of {params.per_task} demos succeeded in "
+            f"{params.max_attempts} attempts (demos.max_attempts); skipped: {skipped[:5]}"
+        )
+
+    # Make ManiSkill's json deterministic (no commit info, sorted keys) and add our metadata.
+    traj_json = tmp / "trajectory.json"
+    data = json.loads(traj_json.read_text())
+    data["commit_info"] = None
+    for ep, meta in zip(data["episodes"], episodes, strict=True):
+        ep.update(variation=meta["variation"], instruction=meta["instruction"])
+    write_json(traj_json, data)
+    attempts = len(episodes) + len(skipped)
+    summary = dict(
+        task=task, profile=profile, demos=len(episodes), attempts=attempts,
+        solver_success_rate=len(episodes) / attempts, skipped=skipped, episodes=episodes,
+    )
+    write_json(tmp / "episodes.json", summary)
+    if out_dir.exists():
+        shutil.rmtree(out_dir)
+    tmp.rename(out_dir)
+    return summary

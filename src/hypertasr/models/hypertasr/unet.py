@@ -1,0 +1,192 @@
+"""The HyperTASR shape-preserving UNet, written functionally so its weights can
+be either shared tensors or per-sample tensors produced by the hypernetwork.
+
+Structure (paper, Appendix A.1, Fig. 5), for ``d`` = 2 or 3 and width ``w``:
+
+    x (B, w, S)                                        skip s0
+    3 x conv block:  conv k3 s2 -> conv k1 -> InstanceNorm -> LeakyReLU
+        channels w -> 2w -> 4w -> 8w, size S -> S/2 -> S/4 -> S/8   skips s1, s2
+    3 x transposed-conv block: convT k3 s2 -> InstanceNorm -> LeakyReLU, then + skip
+        channels 8w -> 4w -> 2w -> w, size back to S (output_padding picks the
+        exact size of the skip, so odd sizes round-trip too)
+    -> (B, w, S)
+
+Choices the paper leaves open:
+- Convolutions carry no bias: every conv here is followed by InstanceNorm,
+  which subtracts each channel's mean and so cancels a bias exactly.  The
+  per-channel affine (gain, shift) of each InstanceNorm is part of the block's
+  parameters instead, so the hypernetwork still controls a per-channel offset.
+- Skips are added, not concatenated: the decoder then needs no extra fusion
+  convs and keeps ``w`` channels at full size, which the optional 1x1
+  projections around the UNet (in ``adapter.py``) map back.
+- LeakyReLU slope 0.01 (PyTorch's default).
+
+Parameter tensors are named ``enc{i}_conv3``, ``enc{i}_conv1``, ``enc{i}_gain``,
+``enc{i}_shift``, ``dec{j}_convT``, ``dec{j}_gain``, ``dec{j}_shift``.  A tensor
+with the layer's own shape is shared by the batch; one with an extra leading
+batch dimension is applied per sample with a grouped convolution (batch folded
+into the groups), never a Python loop over samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+__all__ = ["ParamSpec", "UNetLayout", "unet_forward", "init_unet_params"]
+
+LEAKY_SLOPE = 0.01
+DEPTH = 3
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter tensor of the UNet.
+
+    ``shape`` is the layer's own shape (conv: (out, in, k..); convT: (in, out, k..);
+    norm: (C,)).  Matrices are seen as ``(shape[0], prod(shape[1:]))`` by the hypernet.
+    """
+
+    name: str
+    shape: tuple[int, ...]
+    block: str
+
+    @property
+    def is_matrix(self) -> bool:
+        return len(self.shape) > 1
+
+    @property
+    def matrix_shape(self) -> tuple[int, int]:
+        return self.shape[0], math.prod(self.shape[1:])
+
+
+@dataclass(frozen=True)
+class UNetLayout:
+    """Channel plan of the UNet: ``dim`` 2 or 3, base ``width``."""
+
+    dim: int
+    width: int
+
+    def __post_init__(self) -> None:
+        if self.dim not in (2, 3):
+            raise ValueError(f"UNetLayout.dim must be 2 or 3, got {self.dim}")
+        if self.width < 1:
+            raise ValueError(f"UNetLayout.width must be >= 1, got {self.width}")
+
+    @property
+    def channels(self) -> tuple[int, ...]:
+        return tuple(self.width * 2**i for i in range(DEPTH + 1))
+
+    def encoder_specs(self) -> list[ParamSpec]:
+        c, k3, k1 = self.channels, (3,) * self.dim, (1,) * self.dim
+        specs = []
+        for i in range(DEPTH):
+            blk = f"enc{i}"
+            specs += [
+                ParamSpec(f"{blk}_conv3", (c[i + 1], c[i], *k3), blk),
+                ParamSpec(f"{blk}_conv1", (c[i + 1], c[i + 1], *k1), blk),
+                ParamSpec(f"{blk}_gain", (c[i + 1],), blk),
+                ParamSpec(f"{blk}_shift", (c[i + 1],), blk),
+            ]
+        return specs
+
+    def decoder_specs(self) -> list[ParamSpec]:
+        c, k3 = self.channels, (3,) * self.dim
+        specs = []
+        for j in range(DEPTH):
+            blk, cin, cout = f"dec{j}", c[DEPTH - j], c[DEPTH - j - 1]
+            specs += [
+                ParamSpec(f"{blk}_convT", (cin, cout, *k3), blk),
+                ParamSpec(f"{blk}_gain", (cout,), blk),
+                ParamSpec(f"{blk}_shift", (cout,), blk),
+            ]
+        return specs
+
+    def min_size(self) -> int:
+        """Smallest size per axis for which the deepest level keeps more than one
+        element, which InstanceNorm needs in training (9 -> 5 -> 3 -> 2)."""
+        return 2 ** DEPTH + 1
+
+
+def init_unet_params(specs: list[ParamSpec]) -> nn.ParameterDict:
+    """PyTorch's default conv init for weights; norm gain 1 and shift 0."""
+    params = nn.ParameterDict()
+    for s in specs:
+        if s.is_matrix:
+            w = torch.empty(s.shape)
+            # kaiming_uniform_(a=sqrt(5)) as nn.ConvNd; its fan-in is shape[1] * k for
+            # both conv and convT weights, matching what nn.ConvTransposeNd does.
+            nn.init.kaiming_uniform_(w, a=math.sqrt(5))
+        elif s.name.endswith("_gain"):
+            w = torch.ones(s.shape)
+        else:
+            w = torch.zeros(s.shape)
+        params[s.name] = nn.Parameter(w)
+    return params
+
+
+def _batched(w: Tensor, spec_ndim: int) -> bool:
+    return w.dim() == spec_ndim + 1
+
+
+def _conv(x: Tensor, w: Tensor, dim: int, stride: int, padding: int) -> Tensor:
+    """(B, Cin, S) * weight (Cout, Cin, k..) or (B, Cout, Cin, k..) -> (B, Cout, S')."""
+    conv = F.conv2d if dim == 2 else F.conv3d
+    if not _batched(w, dim + 2):
+        return conv(x, w, stride=stride, padding=padding)
+    b, cin = x.shape[:2]
+    cout = w.shape[1]
+    y = conv(x.reshape(1, b * cin, *x.shape[2:]), w.reshape(b * cout, cin, *w.shape[3:]),
+             stride=stride, padding=padding, groups=b)
+    return y.reshape(b, cout, *y.shape[2:])
+
+
+def _conv_t(x: Tensor, w: Tensor, dim: int, out_size: tuple[int, ...]) -> Tensor:
+    """k3 s2 p1 transposed conv to exactly ``out_size``.
+    (B, Cin, S) * weight (Cin, Cout, k..) or (B, Cin, Cout, k..) -> (B, Cout, out_size)."""
+    conv_t = F.conv_transpose2d if dim == 2 else F.conv_transpose3d
+    # k3 s2 p1 gives 2n - 1 + output_padding; a stride-2 k3 p1 conv maps S to
+    # ceil(S / 2), so output_padding is 1 for even S and 0 for odd S.
+    op = tuple(o - (2 * n - 1) for o, n in zip(out_size, x.shape[2:], strict=True))
+    if not _batched(w, dim + 2):
+        return conv_t(x, w, stride=2, padding=1, output_padding=op)
+    b, cin = x.shape[:2]
+    cout = w.shape[2]
+    y = conv_t(x.reshape(1, b * cin, *x.shape[2:]), w.reshape(b * cin, cout, *w.shape[3:]),
+               stride=2, padding=1, output_padding=op, groups=b)
+    return y.reshape(b, cout, *y.shape[2:])
+
+
+def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:
+    """InstanceNorm with a shared (C,) or per-sample (B, C) affine, then LeakyReLU."""
+    if gain.dim() == 2:
+        b, c = x.shape[:2]
+        y = F.instance_norm(x.reshape(1, b * c, *x.shape[2:]), weight=gain.reshape(-1),
+                            bias=shift.reshape(-1)).reshape(x.shape)
+    else:
+        y = F.instance_norm(x, weight=gain, bias=shift)
+    return F.leaky_relu(y, LEAKY_SLOPE)
+
+
+def unet_forward(x: Tensor, params: Mapping[str, Tensor], layout: UNetLayout) -> Tensor:
+    """(B, w, *S) -> (B, w, *S).  ``params`` maps every encoder and decoder name
+    to a shared tensor or a per-sample (B, ...) tensor (mixing both is fine)."""
+    d = layout.dim
+    skips = [x]
+    h = x
+    for i in range(DEPTH):
+        h = _conv(h, params[f"enc{i}_conv3"], d, stride=2, padding=1)
+        h = _conv(h, params[f"enc{i}_conv1"], d, stride=1, padding=0)
+        h = _norm_act(h, params[f"enc{i}_gain"], params[f"enc{i}_shift"])
+        skips.append(h)
+    h = skips.pop()
+    for j in range(DEPTH):
+        skip = skips.pop()
+        h = _conv_t(h, params[f"dec{j}_convT"], d, tuple(skip.shape[2:]))
+        h = _norm_act(h, params[f"dec{j}_gain"], params[f"dec{j}_shift"]) + skip
+    return h

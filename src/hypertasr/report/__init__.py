@@ -1,0 +1,1 @@
+"""Report rendering: tables and figures."""

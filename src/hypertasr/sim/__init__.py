@@ -1,0 +1,1 @@
+"""Simulation: the ManiSkill task suite, solvers, rendering."""

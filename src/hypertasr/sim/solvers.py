@@ -1,0 +1,172 @@
+"""Scripted motion-planning solvers that also record their own planner targets.
+
+ManiSkill's solution modules build a ``PandaArmMotionPlanningSolver``; we swap
+in ``RecordingPlanner`` for the duration of one solve, which logs each
+executed planner call (a natural keypose) with the control step it ended on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import io
+from dataclasses import dataclass, field
+
+import numpy as np
+import sapien
+from mani_skill.examples.motionplanning.base_motionplanner.utils import (
+    compute_grasp_info_by_obb,
+    get_actor_obb,
+)
+from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotionPlanningSolver
+
+from hypertasr.sim.registry import get_task
+
+SOLUTIONS = "mani_skill.examples.motionplanning.panda.solutions"
+
+
+@dataclass
+class PlannerTarget:
+    kind: str
+    """'move' (an arm motion) or 'gripper' (open/close)."""
+    step: int
+    """Control step at which the call finished (frame index in the trajectory)."""
+    pose: list[float] | None = None
+    """Target TCP pose of a move: xyz + quaternion wxyz, world frame."""
+    gripper: float = 1.0
+
+
+@dataclass
+class SolveResult:
+    success: bool
+    steps: int
+    targets: list[PlannerTarget] = field(default_factory=list)
+    reason: str = ""
+
+
+class RecordingPlanner(PandaArmMotionPlanningSolver):
+    """A Panda planner that remembers every executed target."""
+
+    current: RecordingPlanner | None = None
+
+    def __init__(self, *args, **kwargs):
+        kwargs["vis"] = False
+        kwargs["print_env_info"] = False
+        super().__init__(*args, **kwargs)
+        self.targets: list[PlannerTarget] = []
+        RecordingPlanner.current = self
+
+    def _record_move(self, pose, res):
+        if not (isinstance(res, int) and res == -1) and not isinstance(res, dict):
+            p = pose if isinstance(pose, sapien.Pose) else sapien.Pose(*pose)
+            self.targets.append(
+                PlannerTarget("move", self.elapsed_steps, [*map(float, p.p), *map(float, p.q)], self.gripper_state)
+            )
+        return res
+
+    def move_to_pose_with_screw(self, pose, dry_run=False, refine_steps=0):
+        return self._record_move(pose, super().move_to_pose_with_screw(pose, dry_run, refine_steps))
+
+    def move_to_pose_with_RRTConnect(self, pose, dry_run=False, refine_steps=0):
+        return self._record_move(pose, super().move_to_pose_with_RRTConnect(pose, dry_run, refine_steps))
+
+    def open_gripper(self, t=6, gripper_state=None):
+        res = super().open_gripper(t, gripper_state)
+        self.targets.append(PlannerTarget("gripper", self.elapsed_steps, None, float(self.gripper_state)))
+        return res
+
+    def close_gripper(self, t=6, gripper_state=None):
+        res = super().close_gripper(t, gripper_state)
+        self.targets.append(PlannerTarget("gripper", self.elapsed_steps, None, float(self.gripper_state)))
+        return res
+
+
+def solve_place_cube(env, seed=None, debug=False, vis=False):
+    """Grasp the cube as PickCube does, carry it above the target disc, lower and release."""
+    env.reset(seed=seed)
+    planner = RecordingPlanner(env, base_pose=env.unwrapped.agent.robot.pose)
+    u = env.unwrapped
+    obb = get_actor_obb(u.cube)
+    approaching = np.array([0, 0, -1])
+    closing_dir = u.agent.tcp.pose.to_transformation_matrix()[0, :3, 1].cpu().numpy()
+    info = compute_grasp_info_by_obb(obb, approaching=approaching, target_closing=closing_dir, depth=0.025)
+    grasp = u.agent.build_grasp_pose(approaching, info["closing"], u.cube.pose.sp.p)
+    for pose in (grasp * sapien.Pose([0, 0, -0.05]), grasp):
+        if planner.move_to_pose_with_screw(pose) == -1:
+            return -1
+    planner.close_gripper()
+    lift = sapien.Pose([0, 0, 0.08]) * grasp
+    if planner.move_to_pose_with_screw(lift) == -1:
+        return -1
+    goal = u.target_disc.pose.sp.p
+    above = sapien.Pose([goal[0], goal[1], lift.p[2]], grasp.q)
+    down = sapien.Pose([goal[0], goal[1], grasp.p[2] + 0.005], grasp.q)
+    for pose in (above, down):
+        if planner.move_to_pose_with_screw(pose) == -1:
+            return -1
+    planner.open_gripper()
+    res = planner.move_to_pose_with_screw(sapien.Pose([0, 0, 0.06]) * down)
+    planner.close()
+    return res
+
+
+def _solver_fn(name: str):
+    spec = get_task(name).solver
+    if spec.startswith("hypertasr:"):
+        return globals()[spec.split(":", 1)[1]]
+    return importlib.import_module(f"{SOLUTIONS}.{spec}").solve
+
+
+SETTLE_STEPS = 30
+
+
+def settle(env, gripper_state: float, max_steps: int = SETTLE_STEPS) -> bool:
+    """Hold the arm still for up to ``max_steps`` control steps until the task succeeds.
+
+    Solvers end on release; a released object (a sphere in a bin) may need a
+    few steps to come to rest before the success condition holds.
+    """
+    u = env.unwrapped
+    for _ in range(max_steps + 1):
+        if bool(u.evaluate()["success"][0]):
+            return True
+        qpos = u.agent.robot.get_qpos()[0, :7].cpu().numpy()
+        env.step(np.hstack([qpos, gripper_state]))
+    return False
+
+
+def run_solver(env, task: str, seed: int) -> SolveResult:
+    """Reset ``env`` with ``seed``, run the task's solver, and report success and targets.
+
+    A solver that raises or finds no plan is a failed seed, never a crash.
+    """
+    fn = _solver_fn(task)
+    mod = importlib.import_module(fn.__module__)
+    original = getattr(mod, "PandaArmMotionPlanningSolver", None)
+    RecordingPlanner.current = None
+    reason = ""
+    try:
+        if original is not None:
+            mod.PandaArmMotionPlanningSolver = RecordingPlanner
+        with contextlib.redirect_stdout(io.StringIO()):
+            res = fn(env, seed=seed, debug=False, vis=False)
+        if isinstance(res, int) and res == -1:
+            reason = "no plan found"
+    except Exception as exc:  # a solver bug or simulator error fails this seed only
+        reason = f"solver error: {type(exc).__name__}: {exc}"
+    finally:
+        if original is not None:
+            mod.PandaArmMotionPlanningSolver = original
+    u = env.unwrapped
+    planner = RecordingPlanner.current
+    success = False
+    if not reason:
+        success = settle(env, planner.gripper_state if planner else 1.0)
+    if not reason and not success:
+        reason = "success condition not met"
+    return SolveResult(
+        success=success,
+        steps=int(u.elapsed_steps[0]),
+        targets=list(planner.targets) if planner is not None else [],
+        reason=reason,
+    )

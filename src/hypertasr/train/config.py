@@ -1,0 +1,70 @@
+"""Training configuration: one frozen dataclass shared by every variant and encoder stage.
+
+``TrainConfig`` checks itself in ``__post_init__``; an invalid value raises
+:class:`hypertasr.config.ParamsError` naming the key (``train.<field>``), so a
+bad params file fails before any model is built.  It nests inside other params
+sections under the name ``train`` and is read with ``hypertasr.config.from_dict``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hypertasr.config import ParamsError
+
+OPTIMIZERS = ("adam", "adamw", "lamb")
+SCHEDULES = ("constant", "cosine")
+
+
+def _check(cond: bool, key: str, msg: str) -> None:
+    if not cond:
+        raise ParamsError(f"params key 'train.{key}': {msg}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 1000
+    """Number of optimiser steps (the paper: 200k for GNFactor, 800k for 3DDA)."""
+    batch_size: int = 8
+    """Samples per step (the paper: 1 for GNFactor, 240 for 3DDA)."""
+    optimizer: str = "adam"
+    """One of adam, adamw, lamb (the paper: LAMB for GNFactor, Adam for 3DDA)."""
+    lr: float = 1e-4
+    """Peak learning rate (the paper: 5e-4 with LAMB, 1e-4 with Adam)."""
+    weight_decay: float = 0.0
+    """L2 penalty (adam), decoupled decay (adamw) or the LAMB decay term."""
+    schedule: str = "constant"
+    """LR schedule after warmup: constant, or cosine decay to 0 at the last step."""
+    warmup: int = 0
+    """Linear warmup steps (the LR ramps from lr/warmup to lr)."""
+    grad_clip: float = 0.0
+    """Max global gradient L2 norm; 0 disables clipping."""
+    checkpoint_every: int = 1000
+    """Write a resumable checkpoint every this many steps (and always at the end)."""
+    log_every: int = 50
+    """Log the mean of each loss component over this many steps to dvclive."""
+    num_threads: int = 1
+    """torch.set_num_threads during training; results change with it, so it is pinned."""
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "warmup", "checkpoint_every", "log_every", "num_threads"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and not isinstance(v, bool), name, f"must be an integer, got {v!r}")
+        for name in ("lr", "weight_decay", "grad_clip"):
+            v = getattr(self, name)
+            _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v), name,
+                   f"must be a finite number, got {v!r}")
+        _check(self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
+        _check(self.batch_size >= 1, "batch_size", f"must be >= 1, got {self.batch_size}")
+        _check(self.optimizer in OPTIMIZERS, "optimizer",
+               f"unknown optimizer '{self.optimizer}'; known: {', '.join(OPTIMIZERS)}")
+        _check(0 < self.lr <= 1, "lr", f"must be in (0, 1], got {self.lr}")
+        _check(self.weight_decay >= 0, "weight_decay", f"must be >= 0, got {self.weight_decay}")
+        _check(self.schedule in SCHEDULES, "schedule",
+               f"unknown schedule '{self.schedule}'; known: {', '.join(SCHEDULES)}")
+        _check(0 <= self.warmup < self.steps, "warmup", f"must be in [0, steps={self.steps}), got {self.warmup}")
+        _check(self.grad_clip >= 0, "grad_clip", f"must be >= 0 (0 disables), got {self.grad_clip}")
+        _check(self.checkpoint_every >= 1, "checkpoint_every", f"must be >= 1, got {self.checkpoint_every}")
+        _check(self.log_every >= 1, "log_every", f"must be >= 1, got {self.log_every}")
+        _check(1 <= self.num_threads <= 64, "num_threads", f"must be in [1, 64], got {self.num_threads}")

@@ -1,0 +1,453 @@
+"""The one training loop: every policy variant and every encoder pretraining runs through it.
+
+Contract with the model: ``policy.compute_loss(batch) -> dict`` with a scalar
+``"total"`` (other scalar entries are logged as loss components).  Contract
+with the data: ``len(dataset)`` and either ``dataset.get_batch(indices)`` or
+``dataset[i] -> dict`` (stacked here).
+
+Determinism and resume
+----------------------
+Nothing random is carried from step to step.  Before step ``s`` the loop
+reseeds torch's, numpy's and Python's global RNGs from ``(seed, s)``, so a
+policy may draw noise with ``torch.randn`` (diffusion timesteps, dropout).
+The batch at step ``s`` is a slice of epoch-wise permutations seeded from
+``(seed, epoch)``, and augmentation gets its own ``torch.Generator`` seeded
+from ``(seed, s)``.  A checkpoint therefore only has to hold the model,
+optimiser, scheduler, step and logged history (RNG states are saved too), and
+a run killed at any point and rerun ends bit-identical to an uninterrupted
+one.  Checkpoints are written to a temporary file and renamed, so a kill
+during a write leaves the previous checkpoint intact.
+
+Outputs in ``out_dir``
+----------------------
+``model.safetensors`` (final weights), ``fingerprint.txt`` (tensor
+fingerprint of those weights), ``metrics.json`` (deterministic: parameter
+counts, final losses, fingerprint), ``timing.json`` (wall-clock; excluded
+from hash checks), ``train_config.json`` (the resolved config and seed) and
+``live/`` (dvclive curves without timestamps).  Resumable checkpoints live in
+``ckpt_dir`` (default ``out_dir/checkpoints``; only the latest is kept).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import random
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from torch import Tensor, nn
+from tqdm.auto import tqdm
+
+from hypertasr.train.config import TrainConfig
+from hypertasr.train.fingerprint import fingerprint, param_counts
+from hypertasr.train.optim import build_optimizer, build_scheduler
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_FORMAT = 1
+Batch = dict[str, Any]
+Augment = Callable[[Batch, torch.Generator], Batch]
+
+
+# --------------------------------------------------------------------------- seeding
+def step_seed(seed: int, step: int, stream: str) -> int:
+    """A 63-bit seed from ``(seed, step, stream)``; the same on every machine and Python."""
+    digest = hashlib.sha256(f"hypertasr:{stream}:{seed}:{step}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") & ((1 << 63) - 1)
+
+
+def make_generator(seed: int, step: int, stream: str) -> torch.Generator:
+    """A CPU ``torch.Generator`` seeded from ``(seed, step, stream)``."""
+    g = torch.Generator()
+    g.manual_seed(step_seed(seed, step, stream))
+    return g
+
+
+@contextlib.contextmanager
+def seeded(seed: int, stream: str):
+    """Run a block (e.g. building a model) under torch's RNG seeded from ``(seed, stream)``.
+
+    The caller's global RNG state is restored afterwards.
+    """
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(step_seed(seed, 0, stream))
+        yield
+
+
+def seed_globals(seed: int, step: int) -> None:
+    """Reseed torch, numpy and Python global RNGs for step ``step``."""
+    s = step_seed(seed, step, "global")
+    torch.manual_seed(s)
+    np.random.seed(s % (1 << 32))
+    random.seed(s)
+
+
+class BatchOrder:
+    """Sample indices for each step: consecutive slices of per-epoch permutations.
+
+    Every sample is seen once per epoch; epoch ``e``'s permutation depends only on
+    ``(seed, e)``, so the indices of any step can be computed without replaying.
+    """
+
+    def __init__(self, n: int, batch_size: int, seed: int) -> None:
+        if n <= 0:
+            raise ValueError("BatchOrder: the dataset is empty")
+        self.n, self.batch_size, self.seed = n, batch_size, seed
+        self._cache: dict[int, Tensor] = {}
+
+    def _perm(self, epoch: int) -> Tensor:
+        if epoch not in self._cache:
+            if len(self._cache) > 4:
+                self._cache.pop(min(self._cache))
+            self._cache[epoch] = torch.randperm(self.n, generator=make_generator(self.seed, epoch, "order"))
+        return self._cache[epoch]
+
+    def indices(self, step: int) -> Tensor:
+        """(B,) int64 dataset indices for step ``step``."""
+        pos = torch.arange(step * self.batch_size, (step + 1) * self.batch_size)
+        epochs, within = pos // self.n, pos % self.n
+        return torch.stack([self._perm(int(e))[int(i)] for e, i in zip(epochs, within, strict=True)])
+
+
+def collate(dataset: Any, indices: Tensor) -> Batch:
+    """Batch of ``indices``: ``dataset.get_batch`` if it has one, else stack ``dataset[i]``."""
+    if hasattr(dataset, "get_batch"):
+        return dataset.get_batch(indices)
+    items = [dataset[int(i)] for i in indices]
+    out: Batch = {}
+    for key in items[0]:
+        vals = [it[key] for it in items]
+        if isinstance(vals[0], Tensor):
+            out[key] = torch.stack(vals)
+        elif isinstance(vals[0], np.ndarray):
+            out[key] = torch.from_numpy(np.stack(vals))
+        elif isinstance(vals[0], (bool, int, float)):
+            out[key] = torch.tensor(vals)
+        else:
+            out[key] = vals
+    return out
+
+
+def _to_device(batch: Batch, device: torch.device) -> Batch:
+    return {k: v.to(device) if isinstance(v, Tensor) else v for k, v in batch.items()}
+
+
+# --------------------------------------------------------------------------- one step
+def update_step(policy: nn.Module, optimizer: torch.optim.Optimizer, batch: Batch,
+                grad_clip: float = 0.0) -> dict[str, float]:
+    """One gradient step: loss, backward, clip, optimiser step.
+
+    Returns every scalar entry of ``policy.compute_loss(batch)`` as a float, plus
+    ``grad_norm`` (the global L2 norm before clipping).  Raises FloatingPointError
+    on a non-finite total loss, so a diverged run fails instead of writing NaNs.
+    """
+    optimizer.zero_grad(set_to_none=True)
+    losses = policy.compute_loss(batch)
+    if "total" not in losses:
+        raise KeyError(f"{type(policy).__name__}.compute_loss must return a 'total' entry; got {sorted(losses)}")
+    total = losses["total"]
+    if not torch.isfinite(total).all():
+        raise FloatingPointError(f"non-finite total loss {total.item()}")
+    total.backward()
+    params = [p for g in optimizer.param_groups for p in g["params"] if p.grad is not None]
+    max_norm = grad_clip if grad_clip > 0 else float("inf")
+    grad_norm = torch.nn.utils.clip_grad_norm_(params, max_norm, foreach=False) if params else torch.zeros(())
+    optimizer.step()
+    out = {}
+    for k, v in losses.items():
+        if isinstance(v, Tensor) and v.numel() == 1:
+            out[k] = float(v.detach().item())
+        elif isinstance(v, (int, float)):
+            out[k] = float(v)
+    out["grad_norm"] = float(grad_norm)
+    return out
+
+
+# --------------------------------------------------------------------------- checkpoints
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file, fsync and rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _checkpoint_path(ckpt_dir: Path, step: int) -> Path:
+    return ckpt_dir / f"step_{step:09d}.pt"
+
+
+def save_checkpoint(path: Path, state: Mapping[str, Any]) -> None:
+    """``torch.save`` ``state`` atomically (temp file + fsync + rename)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        torch.save(dict(state), f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def latest_checkpoint(ckpt_dir: Path) -> Path | None:
+    """The checkpoint with the highest step in ``ckpt_dir`` (temporary files ignored)."""
+    ckpt_dir = Path(ckpt_dir)
+    if not ckpt_dir.is_dir():
+        return None
+    found = sorted(p for p in ckpt_dir.glob("step_*.pt") if p.name[5:-3].isdigit())
+    return found[-1] if found else None
+
+
+def _rng_state() -> dict[str, Any]:
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    return {"torch": torch.get_rng_state(), "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), pos,
+                                                       has_gauss, cached), "python": random.getstate()}
+
+
+def _set_rng_state(state: Mapping[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    kind, keys, pos, has_gauss, cached = state["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
+    py = state["python"]
+    random.setstate((py[0], tuple(py[1]), py[2]))
+
+
+def save_weights(module_or_state: nn.Module | Mapping[str, Tensor], path: Path) -> str:
+    """Write a state dict as safetensors (atomically); returns its fingerprint."""
+    state = module_or_state.state_dict() if isinstance(module_or_state, nn.Module) else module_or_state
+    # Clone: safetensors refuses tensors that share storage (tied weights, views).
+    tensors = {k: v.detach().to("cpu").contiguous().clone() for k, v in state.items()}
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    save_file(tensors, str(tmp))
+    os.replace(tmp, path)
+    return fingerprint(tensors)
+
+
+def load_trained(policy: nn.Module, out_dir: Path, verify: bool = True) -> nn.Module:
+    """Load ``out_dir/model.safetensors`` into ``policy``; check ``fingerprint.txt`` if ``verify``."""
+    out_dir = Path(out_dir)
+    state = load_file(str(out_dir / "model.safetensors"))
+    if verify:
+        expected = (out_dir / "fingerprint.txt").read_text().strip()
+        got = fingerprint(state)
+        if got != expected:
+            raise ValueError(f"{out_dir}/model.safetensors: fingerprint {got} != fingerprint.txt {expected}")
+    policy.load_state_dict(state)
+    return policy
+
+
+# --------------------------------------------------------------------------- dvclive
+def _isolated_live_cls():
+    from dvclive import Live
+
+    class IsolatedLive(Live):
+        """dvclive's writer without its repository and Studio integration.
+
+        Stock ``Live()`` looks for a DVC repo and, inside a Git repo without
+        one, runs ``dvc init`` and stages files in Git; in an empty Git repo it
+        crashes.  Its Studio hook may post metrics over the network.  The
+        training loop needs none of that: only the metric files, which must
+        depend on the logged values alone.
+        """
+
+        def _init_dvc(self) -> None:
+            self._dvc_file = self._init_dvc_file()
+
+        def _init_studio(self) -> None:
+            self._studio_events_to_skip.update({"start", "data", "done"})
+
+    return IsolatedLive
+
+
+def _write_live(live_dir: Path, history: list[dict[str, float]]) -> None:
+    """(Re)write dvclive curves from the full logged history.
+
+    Rewriting from history (kept in every checkpoint) rather than appending
+    makes a resumed run's files byte-identical to an uninterrupted run's.
+    """
+    live = _isolated_live_cls()(str(live_dir), save_dvc_exp=False, dvcyaml=None, report=None,
+                                monitor_system=False)
+    for row in history:
+        live.step = int(row["step"])
+        for k, v in row.items():
+            if k != "step":
+                live.log_metric(f"train/{k}", v)
+    live.end()
+    strip_timestamps(live_dir)
+
+
+def strip_timestamps(live_dir: Path) -> None:
+    """Drop any ``timestamp`` column from dvclive .tsv files (dvclive 3 adds one on request)."""
+    for tsv in sorted(Path(live_dir).rglob("*.tsv")):
+        with open(tsv, newline="") as f:
+            rows = list(csv.reader(f, delimiter="\t"))
+        if not rows or "timestamp" not in rows[0]:
+            continue
+        j = rows[0].index("timestamp")
+        with open(tsv, "w", newline="") as f:
+            csv.writer(f, delimiter="\t", lineterminator="\n").writerows([r[:j] + r[j + 1:] for r in rows])
+
+
+def _json(obj: Any) -> str:
+    return json.dumps(obj, indent=2, sort_keys=True) + "\n"
+
+
+# --------------------------------------------------------------------------- the loop
+@dataclass(frozen=True)
+class TrainResult:
+    out_dir: Path
+    step: int
+    """Steps completed when train() returned."""
+    finished: bool
+    """False when stopped early by ``stop_at`` (no final outputs written)."""
+    resumed_from: int
+    """Step of the checkpoint this call resumed from (0 for a fresh start)."""
+    fingerprint: str | None
+    final_losses: dict[str, float]
+
+
+def train(
+    policy: nn.Module,
+    dataset: Any,
+    cfg: TrainConfig,
+    out_dir: str | Path,
+    seed: int,
+    *,
+    ckpt_dir: str | Path | None = None,
+    augment: Augment | None = None,
+    stop_at: int | None = None,
+    progress: bool = True,
+    desc: str = "train",
+) -> TrainResult:
+    """Train ``policy`` on ``dataset`` for ``cfg.steps`` steps, resuming from ``ckpt_dir`` if possible.
+
+    ``augment(batch, generator) -> batch`` runs on each batch with a generator
+    seeded from ``(seed, step)``.  ``stop_at`` stops after that many steps with a
+    checkpoint but no final outputs (what an interrupted run leaves behind).
+    """
+    out_dir = Path(out_dir)
+    ckpt_dir = Path(ckpt_dir) if ckpt_dir is not None else out_dir / "checkpoints"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    # The loop reseeds global RNGs every step; the caller gets its own states back afterwards,
+    # as well as its thread count and determinism setting.
+    prev_threads, prev_det = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
+    prev_np, prev_py = np.random.get_state(), random.getstate()
+    torch.set_num_threads(cfg.num_threads)
+    torch.use_deterministic_algorithms(True)
+    try:
+        with torch.random.fork_rng(devices=[]):
+            return _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, progress, desc)
+    finally:
+        torch.set_num_threads(prev_threads)
+        torch.use_deterministic_algorithms(prev_det)
+        np.random.set_state(prev_np)
+        random.setstate(prev_py)
+
+
+def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, progress, desc) -> TrainResult:
+    cfg_dict = dataclasses.asdict(cfg)
+    trainable = [p for p in policy.parameters() if p.requires_grad]
+    optimizer = build_optimizer(trainable, cfg)
+    scheduler = build_scheduler(optimizer, cfg)
+    order = BatchOrder(len(dataset), cfg.batch_size, seed)
+    device = next(policy.parameters()).device
+
+    step, history, window, window_n = 0, [], {}, 0
+    ckpt = latest_checkpoint(ckpt_dir)
+    if ckpt is not None:
+        state = torch.load(ckpt, map_location="cpu", weights_only=True)
+        if state.get("format") != CHECKPOINT_FORMAT or state.get("config") != cfg_dict or state.get("seed") != seed:
+            log.warning("%s was written by a different config or seed; starting from scratch", ckpt)
+        else:
+            policy.load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+            scheduler.load_state_dict(state["scheduler"])
+            _set_rng_state(state["rng"])
+            step, history = int(state["step"]), list(state["history"])
+            window, window_n = dict(state["window"]), int(state["window_n"])
+            log.info("resumed from %s (step %d)", ckpt, step)
+    resumed_from = step
+    end = cfg.steps if stop_at is None else min(cfg.steps, stop_at)
+
+    def checkpoint() -> None:
+        path = _checkpoint_path(ckpt_dir, step)
+        save_checkpoint(path, {
+            "format": CHECKPOINT_FORMAT, "step": step, "seed": seed, "config": cfg_dict,
+            "model": policy.state_dict(), "optimizer": optimizer.state_dict(),
+            "scheduler": scheduler.state_dict(), "rng": _rng_state(),
+            "history": history, "window": window, "window_n": window_n,
+        })
+        for old in ckpt_dir.glob("step_*.pt"):
+            if old != path:
+                old.unlink()
+
+    policy.train()
+    t_loop, t_update, n_timed = time.perf_counter(), 0.0, 0
+    bar = tqdm(total=cfg.steps, initial=step, desc=desc, disable=not progress, dynamic_ncols=True)
+    while step < end:
+        seed_globals(seed, step)
+        batch = collate(dataset, order.indices(step))
+        if augment is not None:
+            batch = augment(batch, make_generator(seed, step, "augment"))
+        batch = _to_device(batch, device)
+        lr = optimizer.param_groups[0]["lr"]
+        t0 = time.perf_counter()
+        losses = update_step(policy, optimizer, batch, cfg.grad_clip)
+        t_update += time.perf_counter() - t0
+        n_timed += 1
+        scheduler.step()
+        step += 1
+        losses["lr"] = lr
+        for k, v in losses.items():
+            window[k] = window.get(k, 0.0) + v
+        window_n += 1
+        if step % cfg.log_every == 0 or step == cfg.steps:
+            row = {"step": step, **{k: v / window_n for k, v in sorted(window.items())}}
+            history.append(row)
+            window, window_n = {}, 0
+            bar.set_postfix(loss=f"{row['total']:.4g}")
+            log.info("step %d: %s", step, {k: round(v, 6) for k, v in row.items() if k != "step"})
+        if step % cfg.checkpoint_every == 0 or step == end:
+            checkpoint()
+        bar.update(1)
+    bar.close()
+    wall = time.perf_counter() - t_loop
+
+    if step < cfg.steps:
+        return TrainResult(out_dir, step, False, resumed_from, None, dict(history[-1]) if history else {})
+
+    fp = save_weights(policy, out_dir / "model.safetensors")
+    atomic_write_text(out_dir / "fingerprint.txt", fp + "\n")
+    _write_live(out_dir / "live", history)
+    total, n_trainable = param_counts(policy)
+    final = {k: v for k, v in history[-1].items() if k != "step"}
+    atomic_write_text(out_dir / "metrics.json", _json({
+        "steps": cfg.steps, "seed": seed, "param_count": total, "trainable_param_count": n_trainable,
+        "final_loss": final["total"], "final_losses": final, "fingerprint": fp,
+    }))
+    atomic_write_text(out_dir / "timing.json", _json({
+        "steps_timed": n_timed, "resumed_from": resumed_from, "num_threads": cfg.num_threads,
+        "wall_s": wall, "s_per_1k_steps": 1000 * wall / n_timed if n_timed else None,
+        "update_s_per_1k_steps": 1000 * t_update / n_timed if n_timed else None,
+    }))
+    atomic_write_text(out_dir / "train_config.json", _json({"seed": seed, "train": cfg_dict}))
+    return TrainResult(out_dir, step, True, resumed_from, fp, final)

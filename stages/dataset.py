@@ -1,0 +1,21 @@
+"""Stage dataset: the dataset-composition table (paper Table 4) over every task.
+
+Reads data/keyposes/<task>/meta.json for each task in params `tasks`; writes
+reports/tables/dataset.md and reports/tables/dataset.tex.
+"""
+
+from hypertasr import stage
+from hypertasr.data.composition import write_dataset_table
+
+
+def main() -> None:
+    p = stage.parser(__doc__)
+    p.add_argument("--keyposes", default="data/keyposes", help="keyposes root folder")
+    p.add_argument("--out", default="reports/tables", help="output folder")
+    args = p.parse_args()
+    params = stage.load(args)
+    write_dataset_table(params.tasks, args.keyposes, args.out, profile=params.profile)
+
+
+if __name__ == "__main__":
+    main()
