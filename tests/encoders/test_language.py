@@ -30,9 +30,9 @@ def test_deterministic_and_independent_of_batch(encoder):
     a = encoder.embed(INSTRUCTIONS)
     b = encoder.embed(INSTRUCTIONS)
     c = encoder.embed(INSTRUCTIONS[1:2])
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert torch.equal(x, y)
-    for x, y in zip(a, c):
+    for x, y in zip(a, c, strict=True):
         assert torch.equal(x[1:2], y)
 
 
@@ -84,7 +84,7 @@ def test_write_embeddings_is_deterministic_and_order_free(encoder, tmp_path):
         want = encoder.embed(INSTRUCTIONS)
     finally:
         torch.set_num_threads(threads)
-    for x, y in zip(got, want):
+    for x, y in zip(got, want, strict=True):
         assert torch.equal(x, y)
     with pytest.raises(KeyError, match="not embedded"):
         table.lookup(["open the drawer"])

@@ -86,9 +86,11 @@ def test_stop_and_resume_is_bit_identical(tmp_path, optimizer):
 def test_rerun_after_finish_is_a_noop_with_same_outputs(tmp_path):
     out, first = _run(tmp_path, "a")
     before = _files(out)
+    timing = (out / "timing.json").read_bytes()
     again = train(make_policy(seed=1), DummyDataset(), small_cfg(), out, seed=7, augment=jitter, progress=False)
     assert again.resumed_from == 40 and again.fingerprint == first.fingerprint
     assert _files(out) == before
+    assert (out / "timing.json").read_bytes() == timing  # the real timing is kept
 
 
 def test_stale_temp_file_and_foreign_checkpoint_are_ignored(tmp_path):

@@ -20,9 +20,9 @@ def test_lamb_first_step_without_bias_correction_by_hand():
     p0, g, lr, eps = [3.0, 4.0], [1.0, 2.0], 0.1, 1e-6
     m = [0.1 * x for x in g]
     v = [0.001 * x * x for x in g]
-    u = [mi / (math.sqrt(vi) + eps) for mi, vi in zip(m, v)]
+    u = [mi / (math.sqrt(vi) + eps) for mi, vi in zip(m, v, strict=True)]
     trust = 5.0 / math.hypot(*u)
-    expected = [p - lr * trust * ui for p, ui in zip(p0, u)]
+    expected = [p - lr * trust * ui for p, ui in zip(p0, u, strict=True)]
     got, opt = _one_lamb_step(p0, g, lr=lr, eps=eps)
     assert got == pytest.approx(expected, abs=1e-12)
     # u ~ [sqrt(10), sqrt(10)], so the step is lr * 5 / sqrt(2) along [1, 1]
@@ -33,9 +33,9 @@ def test_lamb_first_step_without_bias_correction_by_hand():
 def test_lamb_bias_correction_and_weight_decay_by_hand():
     # bias-corrected first step: m_hat = g, v_hat = g^2 -> u = g / (|g| + eps) + wd * p
     p0, g, lr, wd, eps = [3.0, 4.0], [1.0, -2.0], 0.1, 0.5, 1e-6
-    u = [gi / (abs(gi) + eps) + wd * p for gi, p in zip(g, p0)]   # ~ [2.5, 1.0]
+    u = [gi / (abs(gi) + eps) + wd * p for gi, p in zip(g, p0, strict=True)]   # ~ [2.5, 1.0]
     trust = 5.0 / math.hypot(*u)
-    expected = [p - lr * trust * ui for p, ui in zip(p0, u)]
+    expected = [p - lr * trust * ui for p, ui in zip(p0, u, strict=True)]
     got, _ = _one_lamb_step(p0, g, lr=lr, eps=eps, weight_decay=wd, bias_correction=True)
     assert got == pytest.approx(expected, abs=1e-12)
     assert got == pytest.approx([3 - 0.1 * 5 / math.hypot(2.5, 1.0) * 2.5, 4 - 0.1 * 5 / math.hypot(2.5, 1.0)],

@@ -265,6 +265,9 @@ def load_torchvision_resnet(path: str | Path, arch: str = "resnet50", stride: in
 
 def load_backbone(path: str | Path) -> nn.Module:
     """A frozen backbone from a local folder written by ``save_encoder``."""
-    from hypertasr.encoders.io import load_encoder
+    from hypertasr.encoders.io import load_encoder, read_encoder_config
 
+    kind = read_encoder_config(path).get("kind")
+    if kind not in ("resnet_backbone", "torchvision_resnet"):
+        raise ValueError(f"{path}: expected a backbone encoder, found kind {kind!r}")
     return load_encoder(path)

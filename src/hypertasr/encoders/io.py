@@ -56,6 +56,7 @@ class FrozenMixin:
     def freeze(self):
         for p in self.parameters():
             p.requires_grad_(False)
+            p.grad = None
         self._frozen = True
         self.eval()
         return self
@@ -74,6 +75,7 @@ def freeze(module: nn.Module) -> nn.Module:
         return module.freeze()
     for p in module.parameters():
         p.requires_grad_(False)
+        p.grad = None
     return module.eval()
 
 

@@ -32,7 +32,7 @@ TASKS: dict[str, TaskInfo] = {
         TaskInfo("lift_peg_upright", "HT-LiftPegUpright-v1", "lift_peg_upright", "lift_peg_upright"),
         TaskInfo("place_sphere", "HT-PlaceSphere-v1", "place_sphere", "place_sphere"),
         TaskInfo("pull_cube_tool", "HT-PullCubeTool-v1", "pull_cube_tool", "pull_cube_tool"),
-        TaskInfo("stack_pyramid", "HT-StackPyramid-v1", "stack_pyramid", "stack_pyramid", 600),
+        TaskInfo("stack_pyramid", "HT-StackPyramid-v1", "stack_pyramid", "hypertasr:solve_stack_pyramid", 600),
         TaskInfo("pick_size", "HT-PickSize-v1", "pick_size", "pick_cube"),
         TaskInfo("place_cube", "HT-PlaceCube-v1", "place_cube", "hypertasr:solve_place_cube"),
     )

@@ -81,33 +81,82 @@ class RecordingPlanner(PandaArmMotionPlanningSolver):
         return res
 
 
+def _grasp_pose(u, actor, closing_hint: np.ndarray | None = None) -> sapien.Pose:
+    """A top-down grasp of ``actor`` closing across its oriented bounding box (as ManiSkill's
+    solvers), along the box face closest to ``closing_hint`` (default: the TCP's current one)."""
+    obb = get_actor_obb(actor)
+    approaching = np.array([0, 0, -1])
+    closing_dir = u.agent.tcp.pose.to_transformation_matrix()[0, :3, 1].cpu().numpy()
+    if closing_hint is not None:
+        closing_dir = np.asarray(closing_hint, dtype=np.float64)
+    info = compute_grasp_info_by_obb(obb, approaching=approaching, target_closing=closing_dir, depth=0.025)
+    return u.agent.build_grasp_pose(approaching, info["closing"], actor.pose.sp.p)
+
+
+def _moves(planner: RecordingPlanner, *poses: sapien.Pose) -> bool:
+    return all(planner.move_to_pose_with_screw(p) != -1 for p in poses)
+
+
+def _pick_and_place(planner: RecordingPlanner, u, actor, goal_xy, lift: float = 0.08, drop: float = 0.005,
+                    closing_hint: np.ndarray | None = None) -> bool:
+    """Grasp ``actor`` from above, carry it at ``lift`` above its grasp height to ``goal_xy``,
+    lower it to ``drop`` above the grasp height (or to goal_xy[2] when given), release and back off."""
+    grasp = None
+    hints = [closing_hint, None] if closing_hint is not None else [None]
+    for hint in hints:  # prefer the hinted grasp; fall back to the default one if it cannot be planned
+        g = _grasp_pose(u, actor, hint)
+        if planner.move_to_pose_with_screw(g * sapien.Pose([0, 0, -0.05]), dry_run=True) != -1:
+            grasp = g
+            break
+    if grasp is None or not _moves(planner, grasp * sapien.Pose([0, 0, -0.05]), grasp):
+        return False
+    planner.close_gripper()
+    if not bool(u.agent.is_grasping(actor)[0]):
+        return False
+    up = sapien.Pose([0, 0, lift]) * grasp
+    above = sapien.Pose([goal_xy[0], goal_xy[1], up.p[2]], grasp.q)
+    down = sapien.Pose([goal_xy[0], goal_xy[1], goal_xy[2] if len(goal_xy) > 2 else grasp.p[2] + drop], grasp.q)
+    if not _moves(planner, up, above, down):
+        return False
+    planner.open_gripper()
+    return _moves(planner, sapien.Pose([0, 0, 0.06]) * down)
+
+
 def solve_place_cube(env, seed=None, debug=False, vis=False):
-    """Grasp the cube as PickCube does, carry it above the target disc, lower and release."""
+    """Grasp the cube, carry it above the target disc, lower and release."""
     env.reset(seed=seed)
     planner = RecordingPlanner(env, base_pose=env.unwrapped.agent.robot.pose)
     u = env.unwrapped
-    obb = get_actor_obb(u.cube)
-    approaching = np.array([0, 0, -1])
-    closing_dir = u.agent.tcp.pose.to_transformation_matrix()[0, :3, 1].cpu().numpy()
-    info = compute_grasp_info_by_obb(obb, approaching=approaching, target_closing=closing_dir, depth=0.025)
-    grasp = u.agent.build_grasp_pose(approaching, info["closing"], u.cube.pose.sp.p)
-    for pose in (grasp * sapien.Pose([0, 0, -0.05]), grasp):
-        if planner.move_to_pose_with_screw(pose) == -1:
-            return -1
-    planner.close_gripper()
-    lift = sapien.Pose([0, 0, 0.08]) * grasp
-    if planner.move_to_pose_with_screw(lift) == -1:
-        return -1
     goal = u.target_disc.pose.sp.p
-    above = sapien.Pose([goal[0], goal[1], lift.p[2]], grasp.q)
-    down = sapien.Pose([goal[0], goal[1], grasp.p[2] + 0.005], grasp.q)
-    for pose in (above, down):
-        if planner.move_to_pose_with_screw(pose) == -1:
-            return -1
-    planner.open_gripper()
-    res = planner.move_to_pose_with_screw(sapien.Pose([0, 0, 0.06]) * down)
-    planner.close()
-    return res
+    return 0 if _pick_and_place(planner, u, u.cube, goal[:2]) else -1
+
+
+def solve_stack_pyramid(env, seed=None, debug=False, vis=False):
+    """Place cube A beside cube B, then cube C on top of both.
+
+    ManiSkill's own solver pushes A towards B with a closed gripper and leaves
+    them too far apart on about a quarter of seeds; placing A by pick-and-place
+    at 4.7 cm centre distance (within the
+    6.2 cm "next to" threshold, with room for C to sit on both) succeeds far more often.
+    """
+    env.reset(seed=seed)
+    planner = RecordingPlanner(env, base_pose=env.unwrapped.agent.robot.pose)
+    u = env.unwrapped
+    a, b = u.cubeA.pose.sp.p, u.cubeB.pose.sp.p
+    d = a[:2] - b[:2]
+    d = d / max(np.linalg.norm(d), 1e-6)
+    beside = b[:2] + 0.047 * d
+    # Fingers close across the A-B line, so opening them beside B cannot push B away.
+    across = np.array([-d[1], d[0], 0.0])
+    if not _pick_and_place(planner, u, u.cubeA, beside, closing_hint=across):
+        return -1
+    a = u.cubeA.pose.sp.p
+    top = (a + b) / 2
+    grasp_c = _grasp_pose(u, u.cubeC, across)
+    # C's grasp height above the table, raised by one cube height, plus clearance.
+    z = grasp_c.p[2] + 2 * float(u.cube_half_size[2]) + 0.003
+    ok = _pick_and_place(planner, u, u.cubeC, (top[0], top[1], z), lift=0.12, closing_hint=across)
+    return 0 if ok else -1
 
 
 def _solver_fn(name: str):

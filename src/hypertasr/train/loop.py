@@ -24,7 +24,9 @@ Outputs in ``out_dir``
 fingerprint of those weights), ``metrics.json`` (deterministic: parameter
 counts, final losses, fingerprint), ``timing.json`` (wall-clock; excluded
 from hash checks), ``train_config.json`` (the resolved config and seed) and
-``live/`` (dvclive curves without timestamps).  Resumable checkpoints live in
+``live/`` (dvclive curves without timestamps, rewritten at every checkpoint
+and at the end).  ``timing.json`` covers the steps run by the last call that
+ran any (``steps_timed``, ``resumed_from``).  Resumable checkpoints live in
 ``ckpt_dir`` (default ``out_dir/checkpoints``; only the latest is kept).
 """
 
@@ -352,6 +354,9 @@ def train(
     prev_threads, prev_det = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
     prev_np, prev_py = np.random.get_state(), random.getstate()
     torch.set_num_threads(cfg.num_threads)
+    # cuBLAS needs this for deterministic matmuls; it only takes effect if set before the
+    # first CUDA matmul of the process (stages should also put it in their command).
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
     torch.use_deterministic_algorithms(True)
     try:
         with torch.random.fork_rng(devices=[]):
@@ -375,8 +380,9 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
     ckpt = latest_checkpoint(ckpt_dir)
     if ckpt is not None:
         state = torch.load(ckpt, map_location="cpu", weights_only=True)
-        if state.get("format") != CHECKPOINT_FORMAT or state.get("config") != cfg_dict or state.get("seed") != seed:
-            log.warning("%s was written by a different config or seed; starting from scratch", ckpt)
+        if (state.get("format") != CHECKPOINT_FORMAT or state.get("config") != cfg_dict
+                or state.get("seed") != seed or state.get("dataset_len") != len(dataset)):
+            log.warning("%s was written by a different config, seed or dataset; starting from scratch", ckpt)
         else:
             policy.load_state_dict(state["model"])
             optimizer.load_state_dict(state["optimizer"])
@@ -391,7 +397,7 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
     def checkpoint() -> None:
         path = _checkpoint_path(ckpt_dir, step)
         save_checkpoint(path, {
-            "format": CHECKPOINT_FORMAT, "step": step, "seed": seed, "config": cfg_dict,
+            "format": CHECKPOINT_FORMAT, "step": step, "seed": seed, "config": cfg_dict, "dataset_len": len(dataset),
             "model": policy.state_dict(), "optimizer": optimizer.state_dict(),
             "scheduler": scheduler.state_dict(), "rng": _rng_state(),
             "history": history, "window": window, "window_n": window_n,
@@ -399,6 +405,7 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
         for old in ckpt_dir.glob("step_*.pt"):
             if old != path:
                 old.unlink()
+        _write_live(out_dir / "live", history)  # curves so far, for watching a long run
 
     policy.train()
     t_loop, t_update, n_timed = time.perf_counter(), 0.0, 0
@@ -431,6 +438,7 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
         bar.update(1)
     bar.close()
     wall = time.perf_counter() - t_loop
+    optimizer.zero_grad(set_to_none=True)  # do not hand back stale gradients
 
     if step < cfg.steps:
         return TrainResult(out_dir, step, False, resumed_from, None, dict(history[-1]) if history else {})
@@ -444,10 +452,11 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
         "steps": cfg.steps, "seed": seed, "param_count": total, "trainable_param_count": n_trainable,
         "final_loss": final["total"], "final_losses": final, "fingerprint": fp,
     }))
-    atomic_write_text(out_dir / "timing.json", _json({
-        "steps_timed": n_timed, "resumed_from": resumed_from, "num_threads": cfg.num_threads,
-        "wall_s": wall, "s_per_1k_steps": 1000 * wall / n_timed if n_timed else None,
-        "update_s_per_1k_steps": 1000 * t_update / n_timed if n_timed else None,
-    }))
+    if n_timed or not (out_dir / "timing.json").is_file():  # a no-op rerun keeps the real timing
+        atomic_write_text(out_dir / "timing.json", _json({
+            "steps_timed": n_timed, "resumed_from": resumed_from, "num_threads": cfg.num_threads,
+            "wall_s": wall, "s_per_1k_steps": 1000 * wall / n_timed if n_timed else None,
+            "update_s_per_1k_steps": 1000 * t_update / n_timed if n_timed else None,
+        }))
     atomic_write_text(out_dir / "train_config.json", _json({"seed": seed, "train": cfg_dict}))
     return TrainResult(out_dir, step, True, resumed_from, fp, final)

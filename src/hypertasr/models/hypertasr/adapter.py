@@ -8,7 +8,13 @@ from torch import Tensor, nn
 
 from hypertasr.models.hypertasr.condition import ConditionEncoder
 from hypertasr.models.hypertasr.hypernet import OptimisationHypernet
-from hypertasr.models.hypertasr.unet import UNetLayout, init_unet_params, unet_forward
+from hypertasr.models.hypertasr.unet import (
+    LowRankWeight,
+    UNetLayout,
+    Weight,
+    init_unet_params,
+    unet_forward,
+)
 
 __all__ = ["HyperTASRAdapter"]
 
@@ -63,15 +69,19 @@ class HyperTASRAdapter(nn.Module):
         """theta_0 and omega (omega_0), shared by the batch."""
         return {**self.theta0, **self.omega}
 
-    def generate(self, batch: Mapping[str, Tensor]) -> dict[str, Tensor]:
-        """Per-sample generated tensors {name: (B, *shape)} for the condition in ``batch``."""
-        return self.hypernet(self.condition(batch), self.static_params())
+    def generate(self, batch: Mapping[str, Tensor], materialize: bool = False) -> dict[str, Weight]:
+        """Per-sample generated weights for the condition in ``batch``: factored
+        (:class:`LowRankWeight`) or, with ``materialize``, plain (B, *shape) tensors."""
+        out = self.hypernet(self.condition(batch), self.static_params())
+        if materialize:
+            out = {k: v.materialize() if isinstance(v, LowRankWeight) else v for k, v in out.items()}
+        return out
 
     def forward(
         self, x: Tensor, batch: Mapping[str, Tensor] | None = None, zero_updates: bool = False
     ) -> Tensor:
         """``zero_updates`` skips the hypernet: the static UNet with theta_0 (and omega)."""
-        params = self.static_params()
+        params: dict[str, Weight] = self.static_params()
         if not zero_updates:
             if batch is None:
                 raise ValueError("HyperTASRAdapter needs the batch (its condition inputs)")

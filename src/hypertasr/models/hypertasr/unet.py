@@ -25,7 +25,8 @@ Parameter tensors are named ``enc{i}_conv3``, ``enc{i}_conv1``, ``enc{i}_gain``,
 ``enc{i}_shift``, ``dec{j}_convT``, ``dec{j}_gain``, ``dec{j}_shift``.  A tensor
 with the layer's own shape is shared by the batch; one with an extra leading
 batch dimension is applied per sample with a grouped convolution (batch folded
-into the groups), never a Python loop over samples.
+into the groups), never a Python loop over samples; a :class:`LowRankWeight`
+(shared base + per-sample low-rank update) is applied in factored form.
 """
 
 from __future__ import annotations
@@ -33,12 +34,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-__all__ = ["ParamSpec", "UNetLayout", "unet_forward", "init_unet_params"]
+__all__ = ["ParamSpec", "UNetLayout", "LowRankWeight", "unet_forward", "init_unet_params"]
 
 LEAKY_SLOPE = 0.01
 DEPTH = 3
@@ -130,36 +132,76 @@ def init_unet_params(specs: list[ParamSpec]) -> nn.ParameterDict:
     return params
 
 
+class LowRankWeight(NamedTuple):
+    """A per-sample weight ``W_b = base + a_b @ b_b.T`` kept in factored form.
+
+    base: the layer's own shape (shared); a: (B, rows, q); b: (B, cols, q), with
+    (rows, cols) = (shape[0], prod(shape[1:])).  The convolution is applied as
+    the shared conv with ``base`` plus a rank-q path (conv with q filters per
+    sample, then a 1x1 mixing), which costs far less than forming B full
+    weight tensors and convolving with them; the result is the same linear map.
+    """
+
+    base: Tensor
+    a: Tensor
+    b: Tensor
+
+    def materialize(self) -> Tensor:
+        """(B, *shape)."""
+        bsz = self.a.shape[0]
+        w = torch.baddbmm(self.base.reshape(1, self.a.shape[1], -1).expand(bsz, -1, -1),
+                          self.a, self.b.transpose(1, 2))
+        return w.reshape(bsz, *self.base.shape)
+
+
+Weight = Tensor | LowRankWeight
+
+
 def _batched(w: Tensor, spec_ndim: int) -> bool:
     return w.dim() == spec_ndim + 1
 
 
-def _conv(x: Tensor, w: Tensor, dim: int, stride: int, padding: int) -> Tensor:
-    """(B, Cin, S) * weight (Cout, Cin, k..) or (B, Cout, Cin, k..) -> (B, Cout, S')."""
+def _grouped(op, x: Tensor, w: Tensor, groups: int, **kw) -> Tensor:  # noqa: ANN001
+    """Apply ``op`` per sample by folding the batch into the channel groups:
+    x (B, C, *S), w (B * Cout_or_Cin, ...) -> (B, C', *S')."""
+    b = x.shape[0]
+    y = op(x.reshape(1, -1, *x.shape[2:]), w, groups=groups, **kw)
+    return y.reshape(b, -1, *y.shape[2:])
+
+
+def _conv(x: Tensor, w: Weight, dim: int, stride: int, padding: int) -> Tensor:
+    """(B, Cin, S) * weight (Cout, Cin, k..), (B, Cout, Cin, k..) or low-rank -> (B, Cout, S')."""
     conv = F.conv2d if dim == 2 else F.conv3d
+    b = x.shape[0]
+    if isinstance(w, LowRankWeight):
+        cin, q = w.base.shape[1], w.a.shape[2]
+        y = conv(x, w.base, stride=stride, padding=padding)
+        filters = w.b.transpose(1, 2).reshape(b * q, cin, *w.base.shape[2:])
+        z = _grouped(conv, x, filters, b, stride=stride, padding=padding)  # (B, q, S')
+        return y + (w.a @ z.flatten(2)).reshape(y.shape)
     if not _batched(w, dim + 2):
         return conv(x, w, stride=stride, padding=padding)
-    b, cin = x.shape[:2]
-    cout = w.shape[1]
-    y = conv(x.reshape(1, b * cin, *x.shape[2:]), w.reshape(b * cout, cin, *w.shape[3:]),
-             stride=stride, padding=padding, groups=b)
-    return y.reshape(b, cout, *y.shape[2:])
+    return _grouped(conv, x, w.reshape(-1, *w.shape[2:]), b, stride=stride, padding=padding)
 
 
-def _conv_t(x: Tensor, w: Tensor, dim: int, out_size: tuple[int, ...]) -> Tensor:
+def _conv_t(x: Tensor, w: Weight, dim: int, out_size: tuple[int, ...]) -> Tensor:
     """k3 s2 p1 transposed conv to exactly ``out_size``.
-    (B, Cin, S) * weight (Cin, Cout, k..) or (B, Cin, Cout, k..) -> (B, Cout, out_size)."""
+    (B, Cin, S) * weight (Cin, Cout, k..), (B, Cin, Cout, k..) or low-rank -> (B, Cout, out_size)."""
     conv_t = F.conv_transpose2d if dim == 2 else F.conv_transpose3d
     # k3 s2 p1 gives 2n - 1 + output_padding; a stride-2 k3 p1 conv maps S to
     # ceil(S / 2), so output_padding is 1 for even S and 0 for odd S.
     op = tuple(o - (2 * n - 1) for o, n in zip(out_size, x.shape[2:], strict=True))
+    b = x.shape[0]
+    kw = {"stride": 2, "padding": 1, "output_padding": op}
+    if isinstance(w, LowRankWeight):
+        cout, q = w.base.shape[1], w.a.shape[2]
+        y = conv_t(x, w.base, **kw)
+        z = (w.a.transpose(1, 2) @ x.flatten(2)).reshape(b, q, *x.shape[2:])
+        filters = w.b.transpose(1, 2).reshape(b * q, cout, *w.base.shape[2:])
+        return y + _grouped(conv_t, z, filters, b, **kw)
     if not _batched(w, dim + 2):
-        return conv_t(x, w, stride=2, padding=1, output_padding=op)
-    b, cin = x.shape[:2]
-    cout = w.shape[2]
-    y = conv_t(x.reshape(1, b * cin, *x.shape[2:]), w.reshape(b * cin, cout, *w.shape[3:]),
-               stride=2, padding=1, output_padding=op, groups=b)
-    return y.reshape(b, cout, *y.shape[2:])
+        return conv_t(x, w, **kw)
+    return _grouped(conv_t, x, w.reshape(-1, *w.shape[2:]), b, **kw)
 
 
 def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:
@@ -173,9 +215,10 @@ def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:
     return F.leaky_relu(y, LEAKY_SLOPE)
 
 
-def unet_forward(x: Tensor, params: Mapping[str, Tensor], layout: UNetLayout) -> Tensor:
+def unet_forward(x: Tensor, params: Mapping[str, Weight], layout: UNetLayout) -> Tensor:
     """(B, w, *S) -> (B, w, *S).  ``params`` maps every encoder and decoder name
-    to a shared tensor or a per-sample (B, ...) tensor (mixing both is fine)."""
+    to a shared tensor, a per-sample (B, ...) tensor or a :class:`LowRankWeight`
+    (mixing them is fine)."""
     d = layout.dim
     skips = [x]
     h = x

@@ -1,0 +1,143 @@
+"""Model sizes: one frozen dataclass, checked when built.
+
+The defaults are small enough for a 2-core CPU (a training step at batch 8 and
+128 x 128 images well under half a second for every variant); the paper's
+values are noted where they differ.  Every field says what it sizes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+__all__ = ["ModelConfig", "ModelConfigError"]
+
+SCHEDULES = ("scaled_linear", "cosine")
+
+
+class ModelConfigError(ValueError):
+    """A ModelConfig field out of range; the message names the field."""
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    # --- inputs -------------------------------------------------------------
+    scene_bounds: tuple[float, ...] = (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
+    """Workspace (x_min, y_min, z_min, x_max, y_max, z_max), metres, world frame."""
+    image_size: int = 128
+    """Square camera resolution the model is built for (GNFactor: 128)."""
+    lang_dim: int = 384
+    """Width of the frozen MiniLM embeddings (tau and language tokens)."""
+    psi_dim: int = 64
+    """Width of the frozen progress-encoder latent psi_t."""
+
+    # --- voxel paradigm (GNFactor-style) --------------------------------------
+    voxel_size: int = 16
+    """Voxels per axis V (paper: 100).  Must be divisible by 4 and by voxel_patch."""
+    voxel_encoder_width: int = 16
+    """Base channels of the from-scratch 3D UNet voxel encoder."""
+    voxel_feature_dim: int = 32
+    """Channels of the volume z_t (GNFactor: 128)."""
+    voxel_patch: int = 2
+    """Patch size of the Perceiver's voxel tokens (PerAct: 5)."""
+    perceiver_dim: int = 64
+    """Token width of the Perceiver."""
+    perceiver_latents: int = 64
+    """Number of Perceiver latents (paper: 2048)."""
+    perceiver_layers: int = 2
+    """Self-attention layers over the latents (paper: 6)."""
+    perceiver_heads: int = 4
+    """Attention heads of the Perceiver."""
+    head_hidden: int = 128
+    """Hidden width of the rotation/gripper/collision MLP head."""
+    rotation_resolution_deg: float = 5.0
+    """Euler-angle bin width; 5 degrees gives 72 bins per angle (PerAct/GNFactor)."""
+
+    # --- feature distillation (GNFactor's renderer) ---------------------------
+    render_rays: int = 64
+    """Pixels rendered per image and step."""
+    render_samples: int = 24
+    """Samples along each ray, between its entry into and exit from the scene box."""
+    render_hidden: int = 64
+    """Hidden width of the renderer's MLP."""
+    distill_weight: float = 0.01
+    """Weight of the rendering (RGB + feature) loss in the total (GNFactor: 0.01)."""
+
+    # --- point-cloud paradigm (3D-Diffuser-Actor-style) -------------------------
+    pc_dim: int = 60
+    """Token width of the point-cloud transformer (paper: 120)."""
+    pc_heads: int = 2
+    """Attention heads; pc_dim / pc_heads must be divisible by 6 (3D rotary pairs)."""
+    pc_scene_layers: int = 2
+    """Layers over the scene tokens (rotary self-attention + language cross-attention)."""
+    pc_denoise_layers: int = 2
+    """Layers of the denoiser over the action token."""
+    diffusion_timesteps: int = 100
+    """DDPM training timesteps (paper: 100)."""
+    sampling_steps: int = 10
+    """DDIM steps used by ``predict``; must divide into diffusion_timesteps."""
+    position_schedule: str = "scaled_linear"
+    """Noise schedule of the position (3DDA: scaled_linear)."""
+    rotation_schedule: str = "cosine"
+    """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
+
+    # --- HyperTASR --------------------------------------------------------------
+    voxel_adapter_width: int = 16
+    """UNet base width of the 3D adapter; 1x1 projections map z_t to it if different."""
+    pc_adapter_width: int = 32
+    """UNet base width of the 2D adapter on backbone features."""
+    cond_dim: int = 64
+    """Width of the condition embedding of (tau, psi)."""
+    hypernet_steps: int = 8
+    """Optimisation steps K of the hypernetwork (paper: 8)."""
+    hypernet_rank: int = 4
+    """Rank of each predicted weight-matrix update."""
+    hypernet_sketch: int = 4
+    """Side s of the s x s sketch that embeds each weight matrix."""
+    hypernet_hidden: int = 64
+    """Hidden width of the hypernetwork's MLPs and codes."""
+    hypernet_step_init: float = 0.05
+    """Initial step size eta_k, relative to the init std of each tensor."""
+
+    # --- loss weights -------------------------------------------------------------
+    translation_weight: float = 1.0
+    """Voxel paradigm: weight of the translation-heatmap cross-entropy."""
+    rotation_ce_weight: float = 1.0
+    """Voxel paradigm: weight of the rotation-bin cross-entropy (sum over 3 angles)."""
+    position_l1_weight: float = 30.0
+    """Point-cloud paradigm: weight of the position L1 (paper Table 7: 30)."""
+    rotation_l1_weight: float = 20.0
+    """Point-cloud paradigm: weight of the 6D rotation L1 (paper Table 7: 20)."""
+    open_weight: float = 1.0
+    """Weight of the gripper-open loss (CE for voxel, BCE for point cloud)."""
+    collision_weight: float = 1.0
+    """Weight of the ignore-collision loss."""
+
+    def __post_init__(self) -> None:
+        def check(cond: bool, name: str, msg: str) -> None:
+            if not cond:
+                raise ModelConfigError(f"ModelConfig.{name}: {msg}, got {getattr(self, name)!r}")
+
+        b = self.scene_bounds
+        check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
+              "must be (x_min, y_min, z_min, x_max, y_max, z_max) with min < max")
+        positive = [f.name for f in fields(self) if f.type in ("int", "float")
+                    and f.name not in ("distill_weight",)]
+        for name in positive:
+            check(getattr(self, name) > 0, name, "must be > 0")
+        check(self.distill_weight >= 0, "distill_weight", "must be >= 0")
+        check(self.image_size % 8 == 0, "image_size", "must be a multiple of 8")
+        check(self.voxel_size % 4 == 0 and self.voxel_size >= 12, "voxel_size",
+              "must be a multiple of 4 and >= 12 (the adapter UNet halves it 3 times)")
+        check(self.voxel_size % self.voxel_patch == 0, "voxel_patch", "must divide voxel_size")
+        check(self.perceiver_dim % self.perceiver_heads == 0, "perceiver_heads",
+              "must divide perceiver_dim")
+        check(abs(360.0 / self.rotation_resolution_deg - round(360.0 / self.rotation_resolution_deg))
+              < 1e-9, "rotation_resolution_deg", "must divide 360")
+        check(self.pc_dim % self.pc_heads == 0 and (self.pc_dim // self.pc_heads) % 6 == 0,
+              "pc_heads", "pc_dim / pc_heads must be an integer divisible by 6")
+        check(self.diffusion_timesteps >= 2, "diffusion_timesteps", "must be >= 2")
+        check(self.sampling_steps <= self.diffusion_timesteps, "sampling_steps",
+              "must be <= diffusion_timesteps")
+        check(self.position_schedule in SCHEDULES, "position_schedule", f"must be one of {SCHEDULES}")
+        check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
+        check(self.hypernet_sketch <= 16, "hypernet_sketch", "must be <= 16")

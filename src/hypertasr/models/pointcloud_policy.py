@@ -1,0 +1,186 @@
+"""3D-Diffuser-Actor-style point-cloud policy.
+
+    rgb -> frozen 2D backbone -> z_t (B, C, h, w)
+        -> task awareness (identity | HyperTASR 2D adapter | condition
+           cross-attention), before lifting -> z*_t (B, C, h, w)
+        -> lift: one token per feature pixel, at the mean world xyz of the valid
+           points under it -> scene tokens (B, h*w, D) + a gripper token
+        -> scene layers: self-attention with 3D rotary relative positions and
+           cross-attention to the language tokens
+        -> denoiser over one action token [position (normalised to [-1, 1] by
+           the scene bounds), 6D rotation], conditioned on the timestep and
+           current gripper pose, attending to the scene (relative positions,
+           the query sits at the noisy position) and the language
+        -> noise prediction (epsilon) for position and rotation, L1 losses
+           weighted 30:20 (paper Table 7); gripper open and ignore-collision
+           from a separate head (a learned query at the gripper), BCE.
+
+``predict`` runs ``cfg.sampling_steps`` deterministic DDIM steps from noise
+drawn with torch's global generator, so it is reproducible given the seed.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from hypertasr.models.config import ModelConfig
+from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps
+from hypertasr.models.layers import MLP, TransformerLayer, sinusoidal_embedding
+from hypertasr.models.policy import FrozenBackbone, Policy
+from hypertasr.models.rotation import quat_to_rot6d, rot6d_to_quat
+from hypertasr.models.voxelize import bounds_tensor
+
+__all__ = ["PointCloudPolicy", "lift_points"]
+
+ACTION_DIM = 9  # position 3 + rotation 6
+
+
+def lift_points(points: Tensor, valid: Tensor, size: tuple[int, int]) -> tuple[Tensor, Tensor]:
+    """Points map (B, 3, H, W) + valid (B, 1, H, W) -> mean valid xyz per feature
+    pixel (B, h*w, 3) and whether it has any valid point (B, h*w)."""
+    v = valid.to(points.dtype)
+    s = F.adaptive_avg_pool2d(points * v, size)
+    n = F.adaptive_avg_pool2d(v, size)
+    xyz = (s / n.clamp_min(1e-6)).flatten(2).transpose(1, 2)
+    return xyz, n.flatten(1) > 0
+
+
+class _CrossBlock(nn.Module):
+    """Attention to a positioned context (rotary), then to language tokens."""
+
+    def __init__(self, dim: int, heads: int, self_attention: bool) -> None:
+        super().__init__()
+        self.ctx = TransformerLayer(dim, heads, cross=not self_attention, ff=False)
+        self.lang = TransformerLayer(dim, heads, cross=True)
+
+    def forward(self, x: Tensor, x_pos: Tensor, ctx: Tensor | None, ctx_pos: Tensor | None,
+                ctx_mask: Tensor, lang: Tensor, lang_mask: Tensor) -> Tensor:
+        """ctx None: self-attention over x, with ctx_mask masking x's own keys."""
+        x = self.ctx(x, ctx, ctx_mask, x_pos, ctx_pos)
+        return self.lang(x, lang, lang_mask)
+
+
+class PointCloudPolicy(Policy):
+    """See the module docstring.  ``awareness`` maps the backbone feature map to
+    one of the same shape."""
+
+    def __init__(self, cfg: ModelConfig, backbone: FrozenBackbone, awareness: nn.Module) -> None:
+        super().__init__()
+        self.cfg = cfg
+        d, h = cfg.pc_dim, cfg.pc_heads
+        self.backbone = backbone
+        self.awareness = awareness
+        self.feat_proj = nn.Linear(backbone.out_channels, d)
+        self.lang_proj = nn.Linear(cfg.lang_dim, d)
+        self.prop_emb = MLP(3 + 6 + 1, d, d)
+        self.scene_layers = nn.ModuleList(
+            _CrossBlock(d, h, self_attention=True) for _ in range(cfg.pc_scene_layers))
+        self.time_emb = MLP(d, d, d)
+        self.action_in = MLP(ACTION_DIM, d, d)
+        self.denoise_layers = nn.ModuleList(
+            _CrossBlock(d, h, self_attention=False) for _ in range(cfg.pc_denoise_layers))
+        self.pos_head = MLP(d, d, 3)
+        self.rot_head = MLP(d, d, 6)
+        self.state_query = nn.Parameter(torch.randn(1, 1, d) * 0.02)
+        self.state_block = _CrossBlock(d, h, self_attention=False)
+        self.state_head = MLP(d, d, 2)  # logits: open, ignore-collision
+        self.pos_noise = NoiseSchedule(cfg.position_schedule, cfg.diffusion_timesteps)
+        self.rot_noise = NoiseSchedule(cfg.rotation_schedule, cfg.diffusion_timesteps)
+
+    # -- coordinates -------------------------------------------------------------
+    def _norm_pos(self, p: Tensor) -> Tensor:
+        lo, hi = bounds_tensor(self.cfg.scene_bounds, p)
+        return 2 * (p - lo) / (hi - lo) - 1
+
+    def _denorm_pos(self, p: Tensor) -> Tensor:
+        lo, hi = bounds_tensor(self.cfg.scene_bounds, p)
+        return lo + (p + 1) * (hi - lo) / 2
+
+    # -- encoding ----------------------------------------------------------------
+    def representation(self, batch: dict[str, Tensor]) -> Tensor:
+        """z*_t (B, C, h, w): backbone features after task awareness."""
+        return self.awareness(self.backbone(batch["rgb"]), batch)
+
+    def _context(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        feat = self.representation(batch)
+        b = feat.shape[0]
+        xyz, ok = lift_points(batch["points"], batch["valid"], tuple(feat.shape[2:]))
+        # a view with no valid pixel keeps all tokens rather than attending to nothing
+        ok = ok | ~ok.any(-1, keepdim=True)
+        tok = self.feat_proj(feat.flatten(2).transpose(1, 2))
+        grip = batch["gripper_pose"]
+        prop = self.prop_emb(torch.cat([self._norm_pos(grip[:, :3]), quat_to_rot6d(grip[:, 3:]),
+                                        batch["gripper_open"]], dim=-1))[:, None]  # (B, 1, D)
+        ctx = torch.cat([tok, prop], dim=1)
+        pos = torch.cat([xyz, grip[:, None, :3]], dim=1)
+        mask = torch.cat([ok, torch.ones(b, 1, dtype=torch.bool, device=ok.device)], dim=1)
+        lang = self.lang_proj(batch["lang_tokens"])
+        lang_mask = batch["lang_mask"].bool()
+        for layer in self.scene_layers:
+            ctx = layer(ctx, pos, None, None, mask, lang, lang_mask)
+        return {"ctx": ctx, "pos": pos, "mask": mask, "lang": lang, "lang_mask": lang_mask,
+                "prop": prop, "grip_pos": grip[:, None, :3]}
+
+    def _denoise(self, x: Tensor, t: Tensor, c: dict[str, Tensor]) -> Tensor:
+        """Noisy action (B, 9) at timesteps (B,) -> predicted noise (B, 9)."""
+        temb = self.time_emb(sinusoidal_embedding(t, self.cfg.pc_dim))
+        q = (self.action_in(x) + temb)[:, None] + c["prop"]
+        q_pos = self._denorm_pos(x[:, None, :3])  # the query sits at its noisy position
+        for layer in self.denoise_layers:
+            q = layer(q, q_pos, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
+        q = q[:, 0]
+        return torch.cat([self.pos_head(q), self.rot_head(q)], dim=-1)
+
+    def _state_logits(self, c: dict[str, Tensor]) -> Tensor:
+        q = self.state_query + c["prop"]
+        q = self.state_block(q, c["grip_pos"], c["ctx"], c["pos"], c["mask"], c["lang"],
+                             c["lang_mask"])
+        return self.state_head(q[:, 0])  # (B, 2)
+
+    # -- contract ----------------------------------------------------------------
+    def compute_loss(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        cfg = self.cfg
+        c = self._context(batch)
+        b = c["ctx"].shape[0]
+        x0 = torch.cat([self._norm_pos(batch["target_pos"]), quat_to_rot6d(batch["target_quat"])],
+                       dim=-1)
+        t = torch.randint(0, cfg.diffusion_timesteps, (b,), device=x0.device)
+        noise = torch.randn_like(x0)
+        xt = torch.cat([self.pos_noise.add_noise(x0[:, :3], noise[:, :3], t),
+                        self.rot_noise.add_noise(x0[:, 3:], noise[:, 3:], t)], dim=-1)
+        eps = self._denoise(xt, t, c)
+        state = self._state_logits(c)
+        target_state = torch.cat([batch["target_open"], batch["target_ignore_collision"]], dim=-1)
+        losses = {
+            "position": F.l1_loss(eps[:, :3], noise[:, :3]),
+            "rotation": F.l1_loss(eps[:, 3:], noise[:, 3:]),
+            "open": F.binary_cross_entropy_with_logits(state[:, 0], target_state[:, 0]),
+            "collision": F.binary_cross_entropy_with_logits(state[:, 1], target_state[:, 1]),
+        }
+        losses["total"] = (cfg.position_l1_weight * losses["position"]
+                           + cfg.rotation_l1_weight * losses["rotation"]
+                           + cfg.open_weight * losses["open"]
+                           + cfg.collision_weight * losses["collision"])
+        return losses
+
+    @torch.no_grad()
+    def predict(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        cfg = self.cfg
+        c = self._context(batch)
+        b = c["ctx"].shape[0]
+        x = torch.randn(b, ACTION_DIM, device=c["ctx"].device)
+        ts = ddim_timesteps(cfg.diffusion_timesteps, cfg.sampling_steps)
+        for t, t_prev in zip(ts, ts[1:] + [-1], strict=True):
+            eps = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
+            x = torch.cat([self.pos_noise.ddim_step(x[:, :3], eps[:, :3], t, t_prev),
+                           self.rot_noise.ddim_step(x[:, 3:], eps[:, 3:], t, t_prev)], dim=-1)
+        state = self._state_logits(c)
+        lo, hi = bounds_tensor(cfg.scene_bounds, x)
+        return {
+            "position": torch.maximum(torch.minimum(self._denorm_pos(x[:, :3]), hi), lo),
+            "quat": rot6d_to_quat(x[:, 3:]),
+            "open": (state[:, :1] > 0).float(),
+            "ignore_collision": (state[:, 1:] > 0).float(),
+        }

@@ -1,0 +1,202 @@
+"""GNFactor-style voxel policy (PerAct action head on a learned 3D volume).
+
+    RGB-D -> world points -> voxel grid (B, 10, V, V, V)
+          -> 3D UNet encoder -> z_t (B, Cz, V, V, V)
+          -> task awareness (identity | HyperTASR 3D adapter) -> z*_t
+          -> Perceiver: latents cross-attend to voxel patch tokens (+ proprio)
+             and language tokens, self-attention, voxel tokens read back
+          -> translation heatmap over V^3, rotation 3 x 72 bins, gripper open
+             and ignore-collision (2-way each), all cross-entropy
+    optional: volumetric renderer distilling RGB + frozen 2D features from z*_t.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from hypertasr.models.config import ModelConfig
+from hypertasr.models.layers import MLP, TransformerLayer
+from hypertasr.models.policy import FrozenBackbone, Policy, proprio
+from hypertasr.models.renderer import VolumeRenderer
+from hypertasr.models.rotation import (
+    discrete_euler_to_quat,
+    num_rotation_bins,
+    quat_to_discrete_euler,
+)
+from hypertasr.models.voxelize import (
+    VOXEL_CHANNELS,
+    flat_voxel_index,
+    unflatten_voxel_index,
+    voxel_to_world,
+    voxelize,
+    world_to_voxel,
+)
+
+__all__ = ["VoxelEncoder", "VoxelPerceiver", "VoxelPolicy"]
+
+
+class VoxelEncoder(nn.Module):
+    """Lightweight 3D UNet trained from scratch (GNFactor's voxel encoder, scaled
+    down): (B, 10, V, V, V) -> z_t (B, Cz, V, V, V), V divisible by 4.
+
+    Most compute sits at V/2 and V/4; at full size there is one k3 conv on the 10
+    input channels and a 1x1 output conv, because full-size k3 convs dominate
+    CPU time."""
+
+    def __init__(self, width: int, out_channels: int) -> None:
+        super().__init__()
+        w = width
+        self.stem = nn.Conv3d(VOXEL_CHANNELS, w, 3, padding=1)
+        self.down1 = nn.Conv3d(w, 2 * w, 3, stride=2, padding=1)
+        self.down2 = nn.Conv3d(2 * w, 4 * w, 3, stride=2, padding=1)
+        self.mid = nn.Conv3d(4 * w, 4 * w, 3, padding=1)
+        self.up2 = nn.ConvTranspose3d(4 * w, 2 * w, 2, stride=2)
+        self.up1 = nn.ConvTranspose3d(2 * w, w, 2, stride=2)
+        self.out = nn.Conv3d(w, out_channels, 1)
+
+    def forward(self, grid: Tensor) -> Tensor:
+        act = F.leaky_relu
+        s0 = act(self.stem(grid))
+        s1 = act(self.down1(s0))
+        s2 = act(self.down2(s1))
+        h = act(self.mid(s2)) + s2
+        h = act(self.up2(h)) + s1
+        h = act(self.up1(h)) + s0
+        return self.out(h)
+
+
+class VoxelPerceiver(nn.Module):
+    """PerceiverIO over voxel patches and language.
+
+    forward(z (B, Cz, V, V, V), lang (B, L, Dl), lang_mask (B, L), prop (B, 8))
+      -> voxel features (B, Cd, V, V, V), pooled latents (B, D)
+    """
+
+    def __init__(self, cfg: ModelConfig, in_channels: int, out_channels: int) -> None:
+        super().__init__()
+        d, p = cfg.perceiver_dim, cfg.voxel_patch
+        n = (cfg.voxel_size // p) ** 3
+        self.patch = nn.Conv3d(in_channels, d, p, stride=p)
+        self.pos = nn.Parameter(torch.randn(1, n, d) * 0.02)
+        self.lang = nn.Linear(cfg.lang_dim, d)
+        self.prop = nn.Linear(8, d)
+        self.latents = nn.Parameter(torch.randn(1, cfg.perceiver_latents, d) * 0.02)
+        self.encode = TransformerLayer(d, cfg.perceiver_heads, cross=True)
+        self.layers = nn.ModuleList(
+            TransformerLayer(d, cfg.perceiver_heads) for _ in range(cfg.perceiver_layers)
+        )
+        self.decode = TransformerLayer(d, cfg.perceiver_heads, cross=True)
+        self.unpatch = nn.ConvTranspose3d(d, out_channels, p, stride=p)
+
+    def forward(
+        self, z: Tensor, lang: Tensor, lang_mask: Tensor, prop: Tensor
+    ) -> tuple[Tensor, Tensor]:
+        b = z.shape[0]
+        pz = self.patch(z)  # (B, D, v, v, v)
+        grid_shape = pz.shape[2:]
+        tok = pz.flatten(2).transpose(1, 2) + self.pos + self.prop(prop)[:, None]
+        ctx = torch.cat([tok, self.lang(lang)], dim=1)
+        mask = torch.cat([torch.ones(tok.shape[:2], dtype=torch.bool, device=z.device),
+                          lang_mask.bool()], dim=1)
+        lat = self.encode(self.latents.expand(b, -1, -1), ctx, mask)
+        for layer in self.layers:
+            lat = layer(lat)
+        tok = self.decode(tok, lat)
+        vol = tok.transpose(1, 2).reshape(b, -1, *grid_shape)
+        return F.leaky_relu(self.unpatch(vol)), lat.mean(1)
+
+
+class VoxelPolicy(Policy):
+    """See the module docstring.  ``awareness`` maps z_t to z*_t (same shape);
+    ``renderer`` (with ``backbone``) adds GNFactor's distillation loss."""
+
+    def __init__(
+        self,
+        cfg: ModelConfig,
+        awareness: nn.Module,
+        renderer: VolumeRenderer | None = None,
+        backbone: FrozenBackbone | None = None,
+    ) -> None:
+        super().__init__()
+        if renderer is not None and backbone is None:
+            raise ValueError("distillation needs the frozen 2D backbone for its targets")
+        self.cfg = cfg
+        self.bins = num_rotation_bins(cfg.rotation_resolution_deg)
+        cz, cd = cfg.voxel_feature_dim, cfg.voxel_encoder_width
+        self.encoder = VoxelEncoder(cfg.voxel_encoder_width, cz)
+        self.awareness = awareness
+        self.perceiver = VoxelPerceiver(cfg, cz, cd)
+        self.fuse = nn.Conv3d(cd + cz, cd, 1)
+        self.heatmap = nn.Conv3d(cd, 1, 1)
+        self.head = MLP(2 * cd + cfg.perceiver_dim, cfg.head_hidden, 3 * self.bins + 2 + 2)
+        self.renderer = renderer
+        self.backbone = backbone
+
+    # -- representation --------------------------------------------------------
+    def _z(self, batch: dict[str, Tensor]) -> Tensor:
+        grid = voxelize(batch["points"], batch["rgb"], batch["valid"], self.cfg.scene_bounds,
+                        self.cfg.voxel_size)
+        return self.encoder(grid)
+
+    def representation(self, batch: dict[str, Tensor]) -> Tensor:
+        """z*_t (B, Cz, V, V, V)."""
+        return self.awareness(self._z(batch), batch)
+
+    # -- heads -------------------------------------------------------------------
+    def _heads(self, batch: dict[str, Tensor], zs: Tensor) -> dict[str, Tensor]:
+        u, pooled = self.perceiver(zs, batch["lang_tokens"], batch["lang_mask"], proprio(batch))
+        u = F.leaky_relu(self.fuse(torch.cat([u, zs], dim=1)))
+        heat = self.heatmap(u).flatten(1)  # (B, V^3)
+        feats = u.flatten(2)  # (B, Cd, V^3)
+        # PerAct: max-pooled features plus features pooled by the translation heatmap
+        soft = torch.einsum("bcn,bn->bc", feats, heat.softmax(-1))
+        out = self.head(torch.cat([feats.amax(-1), soft, pooled], dim=-1))
+        nb = self.bins
+        return {
+            "translation": heat,
+            "rotation": out[:, : 3 * nb].reshape(-1, 3, nb),
+            "open": out[:, 3 * nb: 3 * nb + 2],
+            "collision": out[:, 3 * nb + 2:],
+        }
+
+    def compute_loss(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        cfg = self.cfg
+        zs = self.representation(batch)
+        logits = self._heads(batch, zs)
+        trans_t = flat_voxel_index(world_to_voxel(batch["target_pos"], cfg.scene_bounds,
+                                                  cfg.voxel_size), cfg.voxel_size)
+        rot_t = quat_to_discrete_euler(batch["target_quat"], cfg.rotation_resolution_deg)
+        losses = {
+            "translation": F.cross_entropy(logits["translation"], trans_t),
+            "rotation": F.cross_entropy(logits["rotation"].flatten(0, 1), rot_t.flatten()) * 3,
+            "open": F.cross_entropy(logits["open"], batch["target_open"][:, 0].round().long()),
+            "collision": F.cross_entropy(
+                logits["collision"], batch["target_ignore_collision"][:, 0].round().long()),
+        }
+        total = (cfg.translation_weight * losses["translation"]
+                 + cfg.rotation_ce_weight * losses["rotation"]
+                 + cfg.open_weight * losses["open"]
+                 + cfg.collision_weight * losses["collision"])
+        if self.renderer is not None and self.backbone is not None:
+            with torch.no_grad():  # targets only
+                target = self.backbone(batch["rgb"])
+            render = self.renderer(zs, batch, target)
+            losses.update(render)
+            total = total + cfg.distill_weight * (render["render_rgb"] + render["render_feat"])
+        losses["total"] = total
+        return losses
+
+    @torch.no_grad()
+    def predict(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        cfg = self.cfg
+        logits = self._heads(batch, self.representation(batch))
+        idx = unflatten_voxel_index(logits["translation"].argmax(-1), cfg.voxel_size)
+        return {
+            "position": voxel_to_world(idx, cfg.scene_bounds, cfg.voxel_size),
+            "quat": discrete_euler_to_quat(logits["rotation"].argmax(-1),
+                                           cfg.rotation_resolution_deg),
+            "open": logits["open"].argmax(-1, keepdim=True).float(),
+            "ignore_collision": logits["collision"].argmax(-1, keepdim=True).float(),
+        }

@@ -1,0 +1,92 @@
+"""Bad params get an error naming the key, before any simulator starts."""
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hypertasr.config import ParamsError, load_params
+from hypertasr.profiles import deep_merge, resolve_profile
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(tmp_path: Path, **overrides) -> Path:
+    data = resolve_profile("toy", ROOT)
+    for dotted, value in overrides.items():
+        *head, last = dotted.split("__")
+        d = data
+        for h in head:
+            d = d[h]
+        d[last] = value
+    p = tmp_path / "params.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def test_profiles_validate():
+    for name in ("default", "toy", "paper"):
+        resolve_profile(name, ROOT)
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ({"demos__per_task": 0}, "demos.per_task"),
+        ({"demos__per_task": -3}, "demos.per_task"),
+        ({"keyposes__image_size": 100}, "keyposes.image_size"),
+        ({"keyposes__image_size": "big"}, "keyposes.image_size"),
+        ({"demos__colour": 1}, "demos.colour"),
+        ({"tasks": ["pick_cube", "open_drawer"]}, "tasks[1]"),
+        ({"demos__seed_start": 5}, "demos.seed_start"),
+    ],
+)
+def test_bad_params_name_the_key(tmp_path, override, key):
+    with pytest.raises(ParamsError, match=rf"'{key.replace('[', chr(92) + '[')}'"):
+        load_params(_write(tmp_path, **override))
+
+
+def test_unknown_top_level_key(tmp_path):
+    p = _write(tmp_path)
+    data = yaml.safe_load(p.read_text())
+    data["trian"] = {}
+    p.write_text(yaml.safe_dump(data))
+    with pytest.raises(ParamsError, match="'trian'"):
+        load_params(p)
+
+
+def test_profile_overlay_unknown_key():
+    with pytest.raises(ParamsError, match="'demos.per_tsk'"):
+        deep_merge({"demos": {"per_task": 1}}, {"demos": {"per_tsk": 2}})
+
+
+def test_stage_rejects_bad_input_before_work(tmp_path):
+    params = _write(tmp_path, demos__per_task=0)
+    out = tmp_path / "existing"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    t = time.time()
+    r = subprocess.run(
+        [sys.executable, "stages/demos.py", "--task", "pick_cube", "--params", str(params), "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True,
+    )
+    assert r.returncode == 2
+    assert "demos.per_task" in r.stderr
+    assert (out / "keep.txt").read_text() == "precious"
+    assert time.time() - t < 20  # no simulator was started
+
+
+def test_stage_rejects_task_not_in_params(tmp_path):
+    params = _write(tmp_path)
+    r = subprocess.run([sys.executable, "stages/keyposes.py", "--task", "open_drawer", "--params", str(params)],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "open_drawer" in r.stderr
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "stages").glob("*.py")))
+def test_stage_help(script):
+    r = subprocess.run([sys.executable, f"stages/{script}", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "--params" in r.stdout
