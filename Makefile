@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: setup repro test test-fast bench doctor lint profile
+.PHONY: setup repro test test-fast bench doctor lint profile golden
 
 setup:
 	@bash scripts/setup.sh
@@ -30,3 +30,6 @@ bench: setup
 
 lint: setup
 	$(BIN)/ruff check src stages tests
+
+golden: setup
+	UPDATE_GOLDEN=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/e2e -s

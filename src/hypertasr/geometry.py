@@ -95,13 +95,15 @@ def depth_to_world(depth: np.ndarray, intrinsics: np.ndarray, extrinsics: np.nda
 
     depth: (H, W) metres (0 = invalid); intrinsics: (3, 3) OpenCV K; extrinsics:
     (3, 4) or (4, 4) world -> camera (OpenCV: x right, y down, z forward).
+    Pixel (u, v) covers [u, u+1) x [v, v+1) and its centre is (u + 0.5, v + 0.5), as in
+    SAPIEN's ``intrinsic_cv`` (cx = W / 2); checked against SAPIEN's rendered positions.
     Returns (H, W, 3) float32, zeros where depth is invalid.
     """
     h, w = depth.shape
     v, u = np.meshgrid(np.arange(h, dtype=np.float64), np.arange(w, dtype=np.float64), indexing="ij")
     z = depth.astype(np.float64)
-    x = (u - intrinsics[0, 2]) * z / intrinsics[0, 0]
-    y = (v - intrinsics[1, 2]) * z / intrinsics[1, 1]
+    x = (u + 0.5 - intrinsics[0, 2]) * z / intrinsics[0, 0]
+    y = (v + 0.5 - intrinsics[1, 2]) * z / intrinsics[1, 1]
     cam = np.stack([x, y, z], -1)
     ext = np.eye(4)
     ext[: extrinsics.shape[0], :] = extrinsics
@@ -112,7 +114,7 @@ def depth_to_world(depth: np.ndarray, intrinsics: np.ndarray, extrinsics: np.nda
 
 
 def project(points: np.ndarray, intrinsics: np.ndarray, extrinsics: np.ndarray) -> np.ndarray:
-    """World points (N, 3) -> pixel coordinates (N, 2) as (u, v)."""
+    """World points (N, 3) -> continuous image coordinates (N, 2) as (u, v); pixel = floor."""
     ext = np.eye(4)
     ext[: extrinsics.shape[0], :] = extrinsics
     cam = points @ ext[:3, :3].T + ext[:3, 3]

@@ -58,8 +58,9 @@ def test_depth_to_world_and_back():
     depth = np.full((64, 64), 2.0)
     depth[0, 0] = 0.0
     pts = depth_to_world(depth, k, ext)
-    # the principal point sees straight ahead: 2 m along the camera's z axis
-    np.testing.assert_allclose(pts[32, 32], cam2world[:3, 3] + 2.0 * cam2world[:3, 2], atol=1e-5)
+    # the principal point (32, 32) is the corner between pixels 31 and 32 (centres at +0.5)
+    centre = (pts[31, 31] + pts[32, 32]) / 2
+    np.testing.assert_allclose(centre, cam2world[:3, 3] + 2.0 * cam2world[:3, 2], atol=1e-5)
     assert np.all(pts[0, 0] == 0)
     uv = project(pts[10:12, 20:23].reshape(-1, 3).astype(np.float64), k, ext)
-    np.testing.assert_allclose(uv, [[u, v] for v in (10, 11) for u in (20, 21, 22)], atol=1e-3)
+    np.testing.assert_allclose(uv, [[u + 0.5, v + 0.5] for v in (10, 11) for u in (20, 21, 22)], atol=1e-3)

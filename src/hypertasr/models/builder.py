@@ -37,7 +37,7 @@ def build_awareness(spec: VariantSpec, cfg: ModelConfig, channels: int, dim: int
     width = cfg.voxel_adapter_width if dim == 3 else cfg.pc_adapter_width
     return HyperTASRAdapter(
         channels, dim, width, condition, generate_decoder=spec.generate_decoder,
-        steps=cfg.hypernet_steps, rank=cfg.hypernet_rank, sketch=cfg.hypernet_sketch,
+        steps=cfg.hypernet_steps, rank=cfg.hypernet_rank,
         hidden=cfg.hypernet_hidden, step_init=cfg.hypernet_step_init,
     )
 

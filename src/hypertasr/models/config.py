@@ -83,16 +83,14 @@ class ModelConfig:
     # --- HyperTASR --------------------------------------------------------------
     voxel_adapter_width: int = 16
     """UNet base width of the 3D adapter; 1x1 projections map z_t to it if different."""
-    pc_adapter_width: int = 32
+    pc_adapter_width: int = 16
     """UNet base width of the 2D adapter on backbone features."""
     cond_dim: int = 64
     """Width of the condition embedding of (tau, psi)."""
     hypernet_steps: int = 8
     """Optimisation steps K of the hypernetwork (paper: 8)."""
-    hypernet_rank: int = 4
-    """Rank of each predicted weight-matrix update."""
-    hypernet_sketch: int = 4
-    """Side s of the s x s sketch that embeds each weight matrix."""
+    hypernet_rank: int = 8
+    """Rank p of each per-sample weight update U D V^T (p x p core per matrix)."""
     hypernet_hidden: int = 64
     """Hidden width of the hypernetwork's MLPs and codes."""
     hypernet_step_init: float = 0.05
@@ -140,4 +138,4 @@ class ModelConfig:
               "must be <= diffusion_timesteps")
         check(self.position_schedule in SCHEDULES, "position_schedule", f"must be one of {SCHEDULES}")
         check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
-        check(self.hypernet_sketch <= 16, "hypernet_sketch", "must be <= 16")
+        check(self.hypernet_rank <= 32, "hypernet_rank", "must be <= 32")

@@ -44,8 +44,7 @@ class HyperTASRAdapter(nn.Module):
         condition: ConditionEncoder,
         generate_decoder: bool = False,
         steps: int = 8,
-        rank: int = 4,
-        sketch: int = 4,
+        rank: int = 8,
         hidden: int = 64,
         step_init: float = 0.05,
     ) -> None:
@@ -61,7 +60,7 @@ class HyperTASRAdapter(nn.Module):
         if generate_decoder:
             specs += self.layout.decoder_specs()
         self.hypernet = OptimisationHypernet(
-            specs, condition.dim, steps=steps, rank=rank, sketch=sketch, emb_dim=hidden,
+            specs, condition.dim, steps=steps, rank=rank, emb_dim=hidden,
             hidden=hidden, step_init=step_init,
         )
 

@@ -133,25 +133,28 @@ def init_unet_params(specs: list[ParamSpec]) -> nn.ParameterDict:
 
 
 class LowRankWeight(NamedTuple):
-    """A per-sample weight ``W_b = base + a_b @ b_b.T`` kept in factored form.
+    """A per-sample weight ``W_b = base + left @ core_b @ right.T`` in factored form.
 
-    base: the layer's own shape (shared); a: (B, rows, q); b: (B, cols, q), with
-    (rows, cols) = (shape[0], prod(shape[1:])).  The convolution is applied as
-    the shared conv with ``base`` plus a rank-q path (conv with q filters per
-    sample, then a 1x1 mixing), which costs far less than forming B full
-    weight tensors and convolving with them; the result is the same linear map.
+    base: the layer's own shape, shared; left: (rows, p) and right: (cols, p),
+    shared bases; core: (B, p, p), per sample; (rows, cols) = (shape[0],
+    prod(shape[1:])).  A conv with it is the shared conv with ``base`` and the
+    p basis filters ``right`` (one conv op), followed by a per-sample
+    ``(rows, p)`` mixing of the basis responses (a batched matmul, i.e. a
+    grouped 1x1 conv with the batch folded into the groups).  That is the same
+    linear map as convolving with the B materialised weights (``materialize``),
+    at a fraction of the cost.
     """
 
     base: Tensor
-    a: Tensor
-    b: Tensor
+    left: Tensor
+    core: Tensor
+    right: Tensor
 
     def materialize(self) -> Tensor:
         """(B, *shape)."""
-        bsz = self.a.shape[0]
-        w = torch.baddbmm(self.base.reshape(1, self.a.shape[1], -1).expand(bsz, -1, -1),
-                          self.a, self.b.transpose(1, 2))
-        return w.reshape(bsz, *self.base.shape)
+        bsz = self.core.shape[0]
+        delta = self.left @ self.core @ self.right.t()  # (B, rows, cols)
+        return (self.base.reshape(1, *delta.shape[1:]) + delta).reshape(bsz, *self.base.shape)
 
 
 Weight = Tensor | LowRankWeight
@@ -161,27 +164,27 @@ def _batched(w: Tensor, spec_ndim: int) -> bool:
     return w.dim() == spec_ndim + 1
 
 
-def _grouped(op, x: Tensor, w: Tensor, groups: int, **kw) -> Tensor:  # noqa: ANN001
+def _grouped(op, x: Tensor, w: Tensor, **kw) -> Tensor:  # noqa: ANN001
     """Apply ``op`` per sample by folding the batch into the channel groups:
-    x (B, C, *S), w (B * Cout_or_Cin, ...) -> (B, C', *S')."""
+    x (B, Cin, *S), w (B * C0, C1, k..) -> (B, C', *S')."""
     b = x.shape[0]
-    y = op(x.reshape(1, -1, *x.shape[2:]), w, groups=groups, **kw)
+    y = op(x.reshape(1, -1, *x.shape[2:]), w, groups=b, **kw)
     return y.reshape(b, -1, *y.shape[2:])
 
 
 def _conv(x: Tensor, w: Weight, dim: int, stride: int, padding: int) -> Tensor:
     """(B, Cin, S) * weight (Cout, Cin, k..), (B, Cout, Cin, k..) or low-rank -> (B, Cout, S')."""
     conv = F.conv2d if dim == 2 else F.conv3d
-    b = x.shape[0]
     if isinstance(w, LowRankWeight):
-        cin, q = w.base.shape[1], w.a.shape[2]
-        y = conv(x, w.base, stride=stride, padding=padding)
-        filters = w.b.transpose(1, 2).reshape(b * q, cin, *w.base.shape[2:])
-        z = _grouped(conv, x, filters, b, stride=stride, padding=padding)  # (B, q, S')
-        return y + (w.a @ z.flatten(2)).reshape(y.shape)
+        cout, cin, p = w.base.shape[0], w.base.shape[1], w.right.shape[1]
+        filters = w.right.t().reshape(p, cin, *w.base.shape[2:])
+        y = conv(x, torch.cat([w.base, filters]), stride=stride, padding=padding)
+        mix = w.left @ w.core  # (B, Cout, p)
+        low = mix @ y[:, cout:].flatten(2)
+        return y[:, :cout] + low.reshape(low.shape[0], cout, *y.shape[2:])
     if not _batched(w, dim + 2):
         return conv(x, w, stride=stride, padding=padding)
-    return _grouped(conv, x, w.reshape(-1, *w.shape[2:]), b, stride=stride, padding=padding)
+    return _grouped(conv, x, w.reshape(-1, *w.shape[2:]), stride=stride, padding=padding)
 
 
 def _conv_t(x: Tensor, w: Weight, dim: int, out_size: tuple[int, ...]) -> Tensor:
@@ -191,17 +194,17 @@ def _conv_t(x: Tensor, w: Weight, dim: int, out_size: tuple[int, ...]) -> Tensor
     # k3 s2 p1 gives 2n - 1 + output_padding; a stride-2 k3 p1 conv maps S to
     # ceil(S / 2), so output_padding is 1 for even S and 0 for odd S.
     op = tuple(o - (2 * n - 1) for o, n in zip(out_size, x.shape[2:], strict=True))
-    b = x.shape[0]
     kw = {"stride": 2, "padding": 1, "output_padding": op}
     if isinstance(w, LowRankWeight):
-        cout, q = w.base.shape[1], w.a.shape[2]
-        y = conv_t(x, w.base, **kw)
-        z = (w.a.transpose(1, 2) @ x.flatten(2)).reshape(b, q, *x.shape[2:])
-        filters = w.b.transpose(1, 2).reshape(b * q, cout, *w.base.shape[2:])
-        return y + _grouped(conv_t, z, filters, b, **kw)
+        # rows are input channels here: convT(x, U D V^T) = convT((U D)^T x, V^T)
+        cout, p = w.base.shape[1], w.right.shape[1]
+        mix = (w.left @ w.core).transpose(1, 2)  # (B, p, Cin)
+        z = (mix @ x.flatten(2)).reshape(x.shape[0], p, *x.shape[2:])
+        filters = w.right.t().reshape(p, cout, *w.base.shape[2:])
+        return conv_t(torch.cat([x, z], dim=1), torch.cat([w.base, filters]), **kw)
     if not _batched(w, dim + 2):
         return conv_t(x, w, **kw)
-    return _grouped(conv_t, x, w.reshape(-1, *w.shape[2:]), b, **kw)
+    return _grouped(conv_t, x, w.reshape(-1, *w.shape[2:]), **kw)
 
 
 def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:

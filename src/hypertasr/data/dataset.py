@@ -1,0 +1,437 @@
+"""Keypose samples of several tasks as one training dataset (the batch of docs/contracts.md).
+
+:class:`KeyposeDataset` reads the per-task sample folders written by
+``keyposes@<task>`` (``data/keyposes/<task>/<field>.npy`` + ``meta.json``, see
+:mod:`hypertasr.data.keyposes`) and the instruction table written by the
+``language`` stage (:class:`hypertasr.encoders.language.EmbeddingTable`).
+Samples are numbered task by task in the order of ``tasks``; ``task_index`` is
+the position of a sample's task in that list.  Images stay memory-mapped; the
+small per-sample vectors are loaded once.
+
+Invalid pixels: a pixel is ``valid`` when its depth is > 0 and its world point
+lies inside ``scene_bounds`` (bounds inclusive, as in ``models.voxelize``);
+``points`` and ``depth`` are 0 wherever ``valid`` is False, so "invalid"
+means one thing throughout a batch.
+
+:func:`augment_translation` is the PerAct/GNFactor translation augmentation,
+shaped for the training loop's ``augment(batch, generator)`` hook.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from hypertasr.encoders.language import EmbeddingTable
+
+__all__ = [
+    "BATCH_KEYS",
+    "DEFAULT_SCENE_BOUNDS",
+    "REQUIRED_FIELDS",
+    "KeyposeDataset",
+    "augment_translation",
+]
+
+DEFAULT_SCENE_BOUNDS: tuple[float, ...] = (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
+"""Same as ``ModelConfig.scene_bounds`` (a test keeps them equal); kept here so
+that ``data`` does not import ``models``."""
+
+REQUIRED_FIELDS = (
+    "rgb", "depth", "points", "intrinsics", "extrinsics", "gripper_pose", "gripper_open",
+    "target_pose", "target_open", "target_ignore_collision", "episode",
+)
+"""The sample files a task folder must hold (keyposes.py also writes frame,
+keypose_index and variation, which a batch does not need)."""
+
+_IMAGE_FIELDS = {"rgb": (3,), "depth": (), "points": (3,)}  # field -> trailing shape
+
+BATCH_KEYS = (
+    "rgb", "depth", "points", "valid", "intrinsics", "extrinsics", "gripper_pose", "gripper_open",
+    "lang_tokens", "lang_mask", "lang_emb", "target_pos", "target_quat", "target_open",
+    "target_ignore_collision", "task_index",
+)
+"""Every key of a batch except ``psi`` (present only with a progress encoder)."""
+
+
+def _check_bounds(scene_bounds: Sequence[float]) -> tuple[float, ...]:
+    b = tuple(float(x) for x in scene_bounds)
+    if len(b) != 6 or not all(b[i] < b[i + 3] for i in range(3)):
+        raise ValueError(f"scene_bounds must be (x_min, y_min, z_min, x_max, y_max, z_max) with min < max, "
+                         f"got {tuple(scene_bounds)}")
+    return b
+
+
+def _inside(points: Tensor, scene_bounds: Sequence[float]) -> Tensor:
+    """points (B, 3, H, W) -> (B, 1, H, W) bool: inside the bounds, inclusive."""
+    b = torch.as_tensor(scene_bounds, dtype=points.dtype, device=points.device)
+    lo, hi = b[:3].view(1, 3, 1, 1), b[3:].view(1, 3, 1, 1)
+    return ((points >= lo) & (points <= hi)).all(dim=1, keepdim=True)
+
+
+def _canonical_quat(q: Tensor) -> Tensor:
+    """(..., 4) wxyz -> w >= 0 (the contract's convention); unit norm is checked at load."""
+    return torch.where(q[..., :1] < 0, -q, q)
+
+
+class KeyposeDataset:
+    """Keypose samples of ``tasks`` with their instruction embeddings.
+
+    Args:
+        keyposes_root: folder holding one ``<task>/`` sample folder per task.
+        tasks: task names; the order fixes sample numbering and ``task_index``.
+        language_dir: the ``language`` stage's output (``index.json``, ``tokens.npy``, ...).
+        progress_encoder: frozen psi encoder with ``encode(rgb (B, 3, H, W)) -> (B, P)``;
+            without one, batches have no ``psi``.
+        scene_bounds: workspace (x_min, y_min, z_min, x_max, y_max, z_max), metres.
+        image_size: output resolution; ``None`` keeps the stored one.  It must divide the
+            stored height and width: every field is then read at the same stride-``k``
+            pixels (rgb included, so each colour stays paired with its point) and the
+            intrinsics are rescaled to match exactly (pixel centres at +0.5).
+    """
+
+    def __init__(
+        self,
+        keyposes_root: str | Path,
+        tasks: Sequence[str],
+        language_dir: str | Path,
+        progress_encoder: nn.Module | None = None,
+        scene_bounds: Sequence[float] = DEFAULT_SCENE_BOUNDS,
+        image_size: int | None = None,
+    ) -> None:
+        if isinstance(tasks, str):
+            raise TypeError("tasks must be a list of task names, not a string")
+        self.tasks = list(tasks)
+        if not self.tasks:
+            raise ValueError("KeyposeDataset: no tasks given")
+        if len(set(self.tasks)) != len(self.tasks):
+            raise ValueError(f"KeyposeDataset: duplicate tasks in {self.tasks}")
+        self.root = Path(keyposes_root)
+        self.language_dir = Path(language_dir)
+        self.scene_bounds = _check_bounds(scene_bounds)
+        self.progress_encoder = progress_encoder
+        self.table = _load_table(self.language_dir)
+
+        self._images: list[dict[str, np.ndarray]] = []
+        small: dict[str, list[np.ndarray]] = {}
+        lang_rows, counts, self._task_meta = [], [], []
+        stored_hw: tuple[int, int] | None = None
+        for task in self.tasks:
+            arrays, meta = _load_task(self.root / task, task)
+            hw = arrays["rgb"].shape[1:3]
+            if stored_hw is None:
+                stored_hw = hw
+            elif hw != stored_hw:
+                raise ValueError(f"task '{task}': images are {hw[0]}x{hw[1]} but task '{self.tasks[0]}' has "
+                                 f"{stored_hw[0]}x{stored_hw[1]}; all tasks must share one resolution")
+            self._images.append({k: arrays[k] for k in _IMAGE_FIELDS})
+            for k in REQUIRED_FIELDS:
+                if k not in _IMAGE_FIELDS:
+                    small.setdefault(k, []).append(np.asarray(arrays[k]))
+            lang_rows.append(self._instruction_rows(task, meta, arrays["episode"]))
+            counts.append(len(arrays["rgb"]))
+            self._task_meta.append(meta)
+
+        self.counts = counts
+        self._offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self._stored_hw = stored_hw
+        self._stride, self._pick = self._resize_plan(stored_hw, image_size)
+        self.image_hw = (stored_hw[0] // self._stride[0], stored_hw[1] // self._stride[1])
+
+        cat = {k: np.concatenate(v) for k, v in small.items()}
+        self._intrinsics = torch.from_numpy(cat["intrinsics"].astype(np.float32))
+        if self._stride != (1, 1):
+            self._intrinsics = _rescale_intrinsics(self._intrinsics, self._stride, self._pick)
+        self._extrinsics = torch.from_numpy(cat["extrinsics"].astype(np.float32))
+        self._gripper_pose = torch.from_numpy(cat["gripper_pose"].astype(np.float32))
+        self._gripper_pose[:, 3:] = _canonical_quat(self._gripper_pose[:, 3:])
+        self._gripper_open = torch.from_numpy(cat["gripper_open"].astype(np.float32))[:, None]
+        target = torch.from_numpy(cat["target_pose"].astype(np.float32))
+        self._target_pos = target[:, :3].contiguous()
+        self._target_quat = _canonical_quat(target[:, 3:]).contiguous()
+        self._target_open = torch.from_numpy(cat["target_open"].astype(np.float32))[:, None]
+        self._target_ignore = torch.from_numpy(cat["target_ignore_collision"].astype(np.float32))[:, None]
+        self._task_index = torch.from_numpy(
+            np.repeat(np.arange(len(self.tasks), dtype=np.int64), counts))
+        self._lang_row = torch.from_numpy(np.concatenate(lang_rows))
+        self._psi: Tensor | None = None
+
+    # ------------------------------------------------------------------ loading helpers
+    def _instruction_rows(self, task: str, meta: dict, episodes: np.ndarray) -> np.ndarray:
+        """(N,) int64 language-table row of each sample of ``task``."""
+        meta_path = self.root / task / "meta.json"
+        by_episode = {int(e["episode"]): e["instruction"] for e in meta.get("episodes", [])}
+        rows = np.empty(len(episodes), dtype=np.int64)
+        for ep in np.unique(episodes):
+            if int(ep) not in by_episode:
+                raise KeyError(f"task '{task}': samples of episode {int(ep)} but {meta_path} lists no such "
+                               f"episode (known: {sorted(by_episode)[:10]})")
+            text = by_episode[int(ep)]
+            if text not in self.table.rows:
+                raise KeyError(f"task '{task}', episode {int(ep)}: instruction {text!r} is not in the "
+                               f"language table {self.language_dir / 'index.json'}; rerun the language stage "
+                               f"over every task's instructions")
+            rows[episodes == ep] = self.table.rows[text]
+        return rows
+
+    @staticmethod
+    def _resize_plan(hw: tuple[int, int], image_size: int | None) -> tuple[tuple[int, int], tuple[int, int]]:
+        if image_size is None:
+            return (1, 1), (0, 0)
+        if not isinstance(image_size, int) or image_size <= 0:
+            raise ValueError(f"image_size must be a positive integer or None, got {image_size!r}")
+        if hw[0] % image_size or hw[1] % image_size:
+            raise ValueError(f"image_size {image_size} must divide the stored resolution {hw[0]}x{hw[1]} "
+                             f"(only integer downsampling keeps points, depth and intrinsics exact)")
+        stride = (hw[0] // image_size, hw[1] // image_size)
+        # The middle pixel of each k x k block (the upper-middle for even k).
+        return stride, (stride[0] // 2, stride[1] // 2)
+
+    # ------------------------------------------------------------------ dataset protocol
+    def __len__(self) -> int:
+        return int(self._offsets[-1])
+
+    def get_batch(self, indices: Sequence[int] | Tensor | np.ndarray) -> dict[str, Tensor]:
+        """The contract batch of samples ``indices`` (B,), in that order (repeats allowed)."""
+        idx = self._as_indices(indices)
+        rgb, depth, points = (self._gather(k, idx) for k in _IMAGE_FIELDS)
+
+        ti = torch.from_numpy(idx)
+        depth_t = torch.from_numpy(depth)[:, None]
+        points_t = torch.from_numpy(points).permute(0, 3, 1, 2).contiguous()
+        valid = (depth_t > 0) & _inside(points_t, self.scene_bounds)
+        rows = self._lang_row[ti]
+        batch = {
+            "rgb": _float_rgb(rgb),
+            "depth": torch.where(valid, depth_t, torch.zeros(())),
+            "points": torch.where(valid, points_t, torch.zeros(())),
+            "valid": valid,
+            "intrinsics": self._intrinsics[ti],
+            "extrinsics": self._extrinsics[ti],
+            "gripper_pose": self._gripper_pose[ti],
+            "gripper_open": self._gripper_open[ti],
+            "lang_tokens": self.table.tokens[rows].float(),
+            "lang_mask": self.table.mask[rows].bool(),
+            "lang_emb": self.table.pooled[rows].float(),
+            "target_pos": self._target_pos[ti],
+            "target_quat": self._target_quat[ti],
+            "target_open": self._target_open[ti],
+            "target_ignore_collision": self._target_ignore[ti],
+            "task_index": self._task_index[ti],
+        }
+        if self._psi is not None:
+            batch["psi"] = self._psi[ti]
+        elif self.progress_encoder is not None:
+            batch["psi"] = self._encode(batch["rgb"])
+        return batch
+
+    def __getitem__(self, i: int) -> dict[str, Tensor]:
+        """One sample: the batch of ``[i]`` without its leading dimension."""
+        return {k: v[0] for k, v in self.get_batch([i]).items()}
+
+    def _as_indices(self, indices: Sequence[int] | Tensor | np.ndarray) -> np.ndarray:
+        if isinstance(indices, Tensor):
+            indices = indices.detach().cpu().numpy()
+        idx = np.asarray(indices)
+        if idx.ndim != 1 or (idx.size and not np.issubdtype(idx.dtype, np.integer)):
+            raise TypeError(f"indices must be a 1-D sequence of integers, got {idx.dtype} {idx.shape}")
+        idx = idx.astype(np.int64)
+        n = len(self)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            bad = idx[(idx < 0) | (idx >= n)]
+            raise IndexError(f"sample index {int(bad[0])} out of range for {n} samples")
+        return idx
+
+    # ------------------------------------------------------------------ psi
+    @torch.no_grad()
+    def _encode(self, rgb: Tensor) -> Tensor:
+        enc = self.progress_encoder
+        param = next(iter(enc.parameters()), None)
+        x = rgb if param is None else rgb.to(param.device)
+        return enc.encode(x).detach().float().cpu()
+
+    def precompute_psi(self, batch_size: int = 64) -> Tensor:
+        """Encode every sample once; later batches read psi from this (N, P) cache.
+
+        The frozen encoder sees the samples in index order, in chunks of
+        ``batch_size``, so the cache is the same on every call and run (and may
+        differ in the last bits from encoding another batch composition).
+        """
+        if self.progress_encoder is None:
+            raise ValueError("precompute_psi: the dataset has no progress_encoder")
+        if batch_size <= 0:
+            raise ValueError(f"batch_size must be positive, got {batch_size}")
+        self._psi = None  # encode images, not an older cache
+        chunks = []
+        for start in range(0, len(self), batch_size):
+            ids = np.arange(start, min(start + batch_size, len(self)))
+            chunks.append(self._encode(_float_rgb(self._gather("rgb", ids))))
+        self._psi = torch.cat(chunks).contiguous()
+        return self._psi
+
+    def _gather(self, field: str, idx: np.ndarray) -> np.ndarray:
+        """Image field ``field`` of samples ``idx`` (B,), read at the output resolution."""
+        task_of = np.searchsorted(self._offsets, idx, side="right") - 1
+        (sh, sw), (ph, pw) = self._stride, self._pick
+        out = np.empty((len(idx), *self.image_hw, *_IMAGE_FIELDS[field]), dtype=np.uint8 if field == "rgb"
+                       else np.float32)
+        for t in np.unique(task_of):
+            sel = np.nonzero(task_of == t)[0]
+            out[sel] = self._images[t][field][idx[sel] - self._offsets[t]][:, ph::sh, pw::sw]
+        return out
+
+    @property
+    def psi_cached(self) -> bool:
+        return self._psi is not None
+
+    # ------------------------------------------------------------------ augmentation, summary
+    def augmentation(self, max_shift: float | Sequence[float]):
+        """:func:`augment_translation` bound to this dataset's scene bounds: the loop's ``augment``."""
+        return functools.partial(augment_translation, max_shift=max_shift, scene_bounds=self.scene_bounds)
+
+    def task_range(self, task: str) -> range:
+        """Sample indices of ``task``."""
+        t = self.tasks.index(task)
+        return range(int(self._offsets[t]), int(self._offsets[t + 1]))
+
+    def describe(self) -> dict[str, Any]:
+        """Sizes for logs and reports: total and per-task sample, episode and instruction counts."""
+        per_task = {}
+        for t, task in enumerate(self.tasks):
+            rows = self._lang_row[int(self._offsets[t]):int(self._offsets[t + 1])]
+            eps = self._task_meta[t].get("episodes", [])
+            per_task[task] = {"samples": self.counts[t], "episodes": len(eps),
+                              "instructions": int(torch.unique(rows).numel())}
+        return {
+            "num_samples": len(self), "tasks": per_task, "image_size": list(self.image_hw),
+            "stored_image_size": list(self._stored_hw), "scene_bounds": list(self.scene_bounds),
+            "lang_max_length": int(self.table.tokens.shape[1]),
+            "psi": None if self.progress_encoder is None else ("cached" if self.psi_cached else "on the fly"),
+        }
+
+
+def _float_rgb(rgb: np.ndarray) -> Tensor:
+    """uint8 (B, H, W, 3) -> float32 (B, 3, H, W) in [0, 1]."""
+    return torch.from_numpy(rgb).permute(0, 3, 1, 2).contiguous().float().div_(255.0)
+
+
+def _load_table(language_dir: Path) -> EmbeddingTable:
+    for name in ("index.json", "tokens.npy", "mask.npy", "pooled.npy"):
+        if not (language_dir / name).is_file():
+            raise FileNotFoundError(f"language table: {language_dir / name} is missing (run the language stage)")
+    return EmbeddingTable(language_dir)
+
+
+def _load_task(folder: Path, task: str) -> tuple[dict[str, np.ndarray], dict]:
+    """Memory-mapped sample arrays and meta.json of one task, with shapes checked."""
+    if not folder.is_dir():
+        raise FileNotFoundError(f"task '{task}': keypose folder {folder} does not exist "
+                                f"(run the keyposes@{task} stage)")
+    meta_path = folder / "meta.json"
+    if not meta_path.is_file():
+        raise FileNotFoundError(f"task '{task}': {meta_path} is missing")
+    meta = json.loads(meta_path.read_text())
+    arrays = {}
+    for k in REQUIRED_FIELDS:
+        path = folder / f"{k}.npy"
+        if not path.is_file():
+            raise FileNotFoundError(f"task '{task}': sample field file {path} is missing")
+        arrays[k] = np.load(path, mmap_mode="r")
+    n = len(arrays["rgb"])
+    if n == 0:
+        raise ValueError(f"task '{task}': {folder / 'rgb.npy'} holds no samples")
+    h, w = arrays["rgb"].shape[1:3] if arrays["rgb"].ndim == 4 else (-1, -1)
+    expected = {
+        "rgb": (n, h, w, 3), "depth": (n, h, w), "points": (n, h, w, 3), "intrinsics": (n, 3, 3),
+        "extrinsics": (n, 4, 4), "gripper_pose": (n, 7), "gripper_open": (n,), "target_pose": (n, 7),
+        "target_open": (n,), "target_ignore_collision": (n,), "episode": (n,),
+    }
+    for k, shape in expected.items():
+        if arrays[k].shape != shape:
+            raise ValueError(f"task '{task}': {folder / (k + '.npy')} has shape {arrays[k].shape}, "
+                             f"expected {shape} (N = {n} from rgb.npy)")
+    if arrays["rgb"].dtype != np.uint8:
+        raise ValueError(f"task '{task}': {folder / 'rgb.npy'} must be uint8, got {arrays['rgb'].dtype}")
+    for k in ("gripper_pose", "target_pose"):
+        norm = np.linalg.norm(np.asarray(arrays[k][:, 3:], dtype=np.float64), axis=1)
+        if not np.allclose(norm, 1.0, atol=1e-3):
+            i = int(np.argmax(np.abs(norm - 1.0)))
+            raise ValueError(f"task '{task}': {folder / (k + '.npy')} sample {i} has a quaternion of norm "
+                             f"{norm[i]:.4f}; expected unit wxyz quaternions")
+    if "num_samples" in meta and int(meta["num_samples"]) != n:
+        raise ValueError(f"task '{task}': {meta_path} says num_samples={meta['num_samples']} "
+                         f"but the sample files hold {n}")
+    return arrays, meta
+
+
+def _rescale_intrinsics(k: Tensor, stride: tuple[int, int], pick: tuple[int, int]) -> Tensor:
+    """K for images read at pixels ``pick + stride * i`` (pixel centres at +0.5, as SAPIEN's K).
+
+    Pixel i of the new image is old pixel pick + stride * i, whose centre is at old coordinate
+    pick + stride * i + 0.5 and new coordinate i + 0.5; so u_old = stride * u_new + pick + 0.5 -
+    stride / 2, fx' = fx / stride and cx' = (cx - pick - 0.5 + stride / 2) / stride.
+    """
+    (sh, sw), (ph, pw) = stride, pick
+    out = k.clone()
+    out[:, 0, :] = torch.stack([k[:, 0, 0] / sw, k[:, 0, 1] / sw, (k[:, 0, 2] - pw - 0.5 + sw / 2) / sw], dim=-1)
+    out[:, 1, :] = torch.stack([k[:, 1, 0] / sh, k[:, 1, 1] / sh, (k[:, 1, 2] - ph - 0.5 + sh / 2) / sh], dim=-1)
+    return out
+
+
+# --------------------------------------------------------------------------- augmentation
+def augment_translation(
+    batch: dict[str, Tensor],
+    generator: torch.Generator,
+    max_shift: float | Sequence[float],
+    scene_bounds: Sequence[float] = DEFAULT_SCENE_BOUNDS,
+) -> dict[str, Tensor]:
+    """Translate each sample's scene by a random offset (PerAct/GNFactor augmentation).
+
+    A per-sample offset ``t`` (B, 3) is drawn uniformly from ``[-max_shift, max_shift]``
+    per axis (a float, or one value per x, y, z; 0 switches an axis off), narrowed so
+    that the target position stays inside ``scene_bounds`` (PerAct resamples until it
+    does; on an axis where no offset can keep it inside, that axis is not shifted).
+    ``points``, ``gripper_pose[:, :3]`` and ``target_pos`` move by ``t``; the camera
+    moves with the scene (``extrinsics`` becomes ``E @ T(-t)``), so depth, rgb and
+    every ray stay consistent.  Points pushed out of the bounds become invalid (their
+    points and depth are zeroed).  Rotations, rgb and psi do not change.  The random
+    draws come from ``generator`` alone (on the CPU), so a seed fixes the result.
+    Returns a new dict; the input tensors are not modified.
+    """
+    bounds = _check_bounds(scene_bounds)
+    pts = batch["points"]
+    b, dev, dt = pts.shape[0], pts.device, pts.dtype
+    m = torch.as_tensor(max_shift, dtype=torch.float32).flatten()
+    if m.numel() == 1:
+        m = m.expand(3)
+    if m.numel() != 3 or bool((m < 0).any()):
+        raise ValueError(f"max_shift must be a non-negative float or 3 values (x, y, z), got {max_shift!r}")
+    u = torch.rand(b, 3, generator=generator, dtype=torch.float32)
+    lo = torch.tensor(bounds[:3], dtype=torch.float32)
+    hi = torch.tensor(bounds[3:], dtype=torch.float32)
+    target = batch["target_pos"].detach().float().cpu()
+    a = torch.maximum(-m, lo - target)
+    c = torch.minimum(m, hi - target)
+    shift = torch.where(a <= c, a + u * (c - a), torch.zeros(()))  # (B, 3)
+    shift = shift.to(device=dev, dtype=dt)
+
+    out = dict(batch)
+    moved = pts + shift[:, :, None, None]
+    valid = batch["valid"] & _inside(moved, bounds)
+    out["valid"] = valid
+    out["points"] = torch.where(valid, moved, torch.zeros((), dtype=dt, device=dev))
+    out["depth"] = torch.where(valid, batch["depth"], torch.zeros((), dtype=batch["depth"].dtype, device=dev))
+    out["target_pos"] = batch["target_pos"] + shift.to(batch["target_pos"].dtype)
+    grip = batch["gripper_pose"].clone()
+    grip[:, :3] = grip[:, :3] + shift.to(grip.dtype)
+    out["gripper_pose"] = grip
+    inv_t = torch.eye(4, dtype=batch["extrinsics"].dtype, device=dev).repeat(b, 1, 1)
+    inv_t[:, :3, 3] = -shift.to(inv_t.dtype)
+    out["extrinsics"] = batch["extrinsics"] @ inv_t
+    return out
