@@ -93,8 +93,20 @@ def _grasp_pose(u, actor, closing_hint: np.ndarray | None = None) -> sapien.Pose
     return u.agent.build_grasp_pose(approaching, info["closing"], actor.pose.sp.p)
 
 
+def _screw(planner: RecordingPlanner, pose: sapien.Pose, splits: int = 2) -> bool:
+    """Screw-move to ``pose``; when the straight screw path has no IK solution all the way,
+    go via the midpoint (deterministic, unlike a sampling planner), up to ``splits`` times."""
+    if planner.move_to_pose_with_screw(pose, dry_run=True) != -1:
+        return planner.move_to_pose_with_screw(pose) != -1
+    if splits == 0:
+        return False
+    here = planner.base_env.agent.tcp.pose.sp
+    mid = sapien.Pose((np.asarray(here.p) + np.asarray(pose.p)) / 2, pose.q)
+    return _screw(planner, mid, splits - 1) and _screw(planner, pose, splits - 1)
+
+
 def _moves(planner: RecordingPlanner, *poses: sapien.Pose) -> bool:
-    return all(planner.move_to_pose_with_screw(p) != -1 for p in poses)
+    return all(_screw(planner, p) for p in poses)
 
 
 def _pick_and_place(planner: RecordingPlanner, u, actor, goal_xy, lift: float = 0.08, drop: float = 0.005,

@@ -6,15 +6,11 @@ learned "optimisation steps":
 
     theta_{k+1} = theta_k - eta_k * normalise(update_k(condition, embed(theta_k)))
 
-Each step k (its own parameters) mimics one step of gradient descent on the
-target network: a pseudo forward pass carries an activation code from the
-condition through the blocks of the target network, each block seeing an
-embedding of its current weights; a pseudo backward pass then runs from a
-condition-derived "loss gradient" back through the blocks and emits, per
-block, an update code (the analogue of dL/dW = grad (x) input).  A decoder
-turns update codes into weight updates and an encoder embeds the current
-weights; both are shared across steps, as HyPoGen shares its
-``ModuleEncoder``/``ModuleDecoder``.
+Each update block k (its own parameters) sees the condition code and an
+embedding of the current weights theta_k and predicts, per UNet block, an
+update code; a decoder shared across steps turns codes into weight updates,
+and the weight embedding is shared too, as HyPoGen shares its
+``ModuleEncoder``/``ModuleDecoder`` across its optimisation blocks.
 
 What the paper (and HyPoGen, which targets small MLPs) leaves open, and what we chose:
 
@@ -31,25 +27,29 @@ What the paper (and HyPoGen, which targets small MLPs) leaves open, and what we 
   shifts (the block's "bias": a conv bias would be cancelled by the norm) are
   generated in full.
 - Weight embedding.  HyPoGen flattens the weights into an MLP, which would be
-  huge here.  Each matrix is summarised by its s = p sketch ``U^T W V``
-  (p x p, layer-normalised), exact and cheap because
+  huge here.  Each matrix is summarised by its sketch ``U^T W V`` (p x p,
+  layer-normalised), exact and cheap because
   ``U^T W_b V = U^T theta_0 V + (U^T U) D_b (V^T V)``; one linear map of all
-  sketches and the gain/shift vectors gives every block's embedding.
+  sketches and all gain/shift vectors gives every block's embedding, so each
+  block's update sees the whole network's current weights.
 - Update normalisation.  HyPoGen layer-normalises every update.  Each update
   tensor here is scaled to unit RMS times a reference size (for a matrix the
   init std of theta_0 times sqrt(rows * cols) / p, so that with orthonormal
   bases the weight change has the RMS of theta_0's init; 1 for gains/shifts).
   eta_k is thus a step relative to the size of theta_0; the step sizes are
   learnable scalars, one per step (init ``step_init``).
-- Pseudo passes.  HyPoGen predicts explicit derivative matrices; here each
-  block of each step is one GELU layer forward, ``act' = gelu(W [act, emb])``,
-  and one linear layer backward, ``[grad', code] = W [act, emb, gelu(grad)]``.
-  The condition enters as each step's starting activation and loss gradient.
+- No pseudo forward/backward chain.  HyPoGen's blocks run a pseudo forward
+  and backward pass through the target network's layers (explicit derivative
+  estimates).  That is 2 x (number of layers) sequential small ops per step,
+  which dominated CPU time in a first version; here an update block is one
+  GELU layer per UNet block, batched over blocks: ``code = gelu(W_k emb + C_k(cond))``,
+  followed by the shared two-layer decoder.
 
 Cost: a training step runs this K times, so a step is a fixed, small number of
-batched ops: all cores and gain/shift vectors are one packed state tensor,
-per-tensor RMS are matmuls with a constant one-hot matrix, and the K steps'
-parameters are stacked.
+batched ops (about 30, whatever the number of layers): all cores and gain/shift
+vectors are one packed state tensor, per-tensor RMS are matmuls with a
+constant one-hot matrix, the per-block layers are padded into one batched
+matmul, and the K steps' parameters are stacked.
 """
 
 from __future__ import annotations
@@ -89,8 +89,8 @@ class OptimisationHypernet(nn.Module):
     :class:`LowRankWeight` (theta_0 + U D_b V^T) per matrix, a (B, C) tensor per
     gain/shift vector.
 
-    ``specs`` lists the generated tensors in the data-flow order of the target
-    network; tensors with the same ``block`` form one block of the pseudo passes.
+    ``specs`` lists the generated tensors; tensors with the same ``block`` share
+    an update code.
     """
 
     def __init__(
@@ -106,15 +106,15 @@ class OptimisationHypernet(nn.Module):
         super().__init__()
         if steps < 1:
             raise ValueError(f"steps must be >= 1, got {steps}")
-        self.rank, self.n_steps, self.emb_dim, self.hidden = rank, steps, emb_dim, hidden
+        self.rank, self.n_steps, self.emb_dim = rank, steps, emb_dim
         self.block_names = list(dict.fromkeys(s.block for s in specs))
         self.mats = [s for s in specs if s.is_matrix]
         self.vecs = [s for s in specs if not s.is_matrix]
         nb, e, h, p = len(self.block_names), emb_dim, hidden, rank
         n_m, p2 = len(self.mats), rank * rank
         vlen = [v.shape[0] for v in self.vecs]
-        self.n_core, self.n_vec = n_m * p2, sum(vlen)
-        n_state = self.n_core + self.n_vec
+        self.n_core = n_m * p2
+        n_state = self.n_core + sum(vlen)
 
         # Packed state: [core of each matrix (p^2), entries of each vector].
         seg_len = [p2] * n_m + vlen
@@ -127,73 +127,42 @@ class OptimisationHypernet(nn.Module):
                              persistent=False)  # (n_state, T)
         self.register_buffer("seg_len", torch.tensor(seg_len, dtype=torch.float32), persistent=False)
         self.register_buffer("seg_ref", torch.tensor(ref), persistent=False)
-        # Each block's decoder emits its own cores and vectors; dec_perm puts the
-        # concatenation of the blocks' outputs into the packed state order.
-        pos: list[int] = []
+        # Each block's decoder writes its own cores and vectors into a slot of
+        # width max_out (padded, so all blocks are one batched matmul);
+        # dec_index gathers the packed state order from the flattened slots.
         v_off = [self.n_core + o for o in [0, *torch.tensor(vlen).cumsum(0).tolist()]]
-        self.block_out: list[int] = []
+        slots: list[list[int]] = []
         for blk in self.block_names:
-            start = len(pos)
+            pos: list[int] = []
             for mi, m in enumerate(self.mats):
                 if m.block == blk:
                     pos += range(mi * p2, (mi + 1) * p2)
             for vi, v in enumerate(self.vecs):
                 if v.block == blk:
                     pos += range(v_off[vi], v_off[vi + 1])
-            self.block_out.append(len(pos) - start)
-        self.register_buffer("dec_perm", torch.argsort(torch.tensor(pos)), persistent=False)
+            slots.append(pos)
+        max_out = max(len(x) for x in slots)
+        index = torch.empty(n_state, dtype=torch.long)
+        for bi, pos in enumerate(slots):
+            index[torch.tensor(pos)] = bi * max_out + torch.arange(len(pos))
+        self.register_buffer("dec_index", index, persistent=False)
 
         # update subspaces and weight embedding (shared across steps)
         self.left = nn.ParameterList(_orthonormal(m.matrix_shape[0], p) for m in self.mats)
         self.right = nn.ParameterList(_orthonormal(m.matrix_shape[1], p) for m in self.mats)
         self.embed = nn.Linear(n_state, nb * e)
-        # update decoder (shared across steps): block code -> hidden -> block's updates
-        self.dec_hidden_w = _param(nb, e, h, fan_in=e)
+        # update blocks: per step k and UNet block, gelu(W_k emb + C_k(cond))
+        self.cond_codes = MLP(cond_dim, h, steps * nb * h)
+        self.step_w = _param(steps, nb, e, h, fan_in=e)
+        # update decoder (shared across steps): code -> hidden -> the block's updates
+        self.dec_hidden_w = _param(nb, h, h, fan_in=h)
         self.dec_hidden_b = nn.Parameter(torch.zeros(nb, 1, h))
-        self.dec_out = nn.ModuleList(nn.Linear(h, n) for n in self.block_out)
-        # the condition's starting activation and loss gradient, for each step
-        self.cond_codes = MLP(cond_dim, h, steps * 2 * h)
-        # pseudo forward / backward layers, stacked over (step, block)
-        k = steps
-        self.fwd_act = _param(k, nb, h, h, fan_in=h + e)
-        self.fwd_emb = _param(k, nb, e, h, fan_in=h + e)
-        self.fwd_b = nn.Parameter(torch.zeros(k, nb, 1, h))
-        self.bwd_act = _param(k, nb, h, h + e, fan_in=2 * h + e)
-        self.bwd_emb = _param(k, nb, e, h + e, fan_in=2 * h + e)
-        self.bwd_grad = _param(k, nb, h, h + e, fan_in=2 * h + e)
-        self.bwd_b = nn.Parameter(torch.zeros(k, nb, 1, h + e))
+        self.dec_out_w = _param(nb, h, max_out, fan_in=h)
+        self.dec_out_b = nn.Parameter(torch.zeros(nb, 1, max_out))
         self.step_sizes = nn.Parameter(torch.full((steps,), float(step_init)))
 
-    def _step(self, w: dict[str, Tensor], start: Tensor, grad: Tensor, emb: Tensor) -> Tensor:
-        """Pseudo forward + backward of one step with its layer weights ``w``:
-        (B, h), (B, h), (nb, B, E) -> codes (nb, B, E).  Block-major layout, so
-        the per-block layers of a step are single batched matmuls."""
-        nb, h = emb.shape[0], self.hidden
-        emb_f = torch.baddbmm(w["fwd_b"], emb, w["fwd_emb"])  # (nb, B, h)
-        fwd_act = w["fwd_act"].unbind(0)
-        acts = [start]
-        for i in range(nb - 1):  # the last block's output activation is never used
-            acts.append(F.gelu(torch.addmm(emb_f[i], acts[-1], fwd_act[i])))
-        pre = torch.baddbmm(torch.baddbmm(w["bwd_b"], torch.stack(acts), w["bwd_act"]),
-                            emb, w["bwd_emb"])  # (nb, B, h + E)
-        bwd_grad = w["bwd_grad"].unbind(0)
-        codes: list[Tensor] = []
-        for i in reversed(range(nb)):
-            out = torch.addmm(pre[i], F.gelu(grad), bwd_grad[i])
-            grad = out[:, :h]
-            codes.append(out[:, h:])
-        return torch.stack(codes[::-1])
-
-    def _step_weights(self) -> list[dict[str, Tensor]]:
-        """Per-step views of the stacked layer weights.  ``unbind`` (not indexing
-        inside the loop): its backward is one stack, whereas every index would
-        backpropagate into a zero-filled copy of the whole stacked tensor."""
-        names = ("fwd_act", "fwd_emb", "fwd_b", "bwd_act", "bwd_emb", "bwd_grad", "bwd_b")
-        per = {n: getattr(self, n).unbind(0) for n in names}
-        return [{n: per[n][k] for n in names} for k in range(self.n_steps)]
-
     def forward(self, cond: Tensor, theta0: Mapping[str, Tensor]) -> dict[str, Weight]:
-        bsz, p, n_m = cond.shape[0], self.rank, len(self.mats)
+        bsz, p, n_m, nb = cond.shape[0], self.rank, len(self.mats), len(self.block_names)
         w0 = [theta0[m.name].reshape(m.matrix_shape) for m in self.mats]
         sk0 = torch.stack([u.t() @ w @ v for u, w, v in zip(self.left, w0, self.right, strict=True)])
         gram_u = torch.stack([u.t() @ u for u in self.left])  # (M, p, p)
@@ -201,8 +170,9 @@ class OptimisationHypernet(nn.Module):
         cores = torch.zeros(bsz, self.n_core, dtype=cond.dtype, device=cond.device)
         vec = torch.cat([theta0[v.name] for v in self.vecs]).expand(bsz, -1)
         state = torch.cat([cores, vec], dim=1)  # (B, n_state)
-        cond_codes = self.cond_codes(cond).view(bsz, self.n_steps, 2, self.hidden).unbind(1)
-        step_w = self._step_weights()
+        # (K, nb, B, h): each step's condition code, per UNet block
+        cond_codes = self.cond_codes(cond).view(bsz, self.n_steps, nb, -1).permute(1, 2, 0, 3)
+        step_w = self.step_w.unbind(0)  # unbind: one stack in backward, not K zero-filled copies
         etas = self.step_sizes.unbind(0)
 
         for k in range(self.n_steps):
@@ -210,11 +180,11 @@ class OptimisationHypernet(nn.Module):
             core = state[:, : self.n_core].view(bsz, n_m, p, p)
             sketch = F.layer_norm((sk0 + gram_u @ core @ gram_v).flatten(2), (p * p,))
             emb = self.embed(torch.cat([sketch.flatten(1), state[:, self.n_core:]], dim=1))
-            emb = emb.view(bsz, -1, self.emb_dim).transpose(0, 1)  # (nb, B, E)
-            codes = self._step(step_w[k], cond_codes[k][:, 0], cond_codes[k][:, 1], emb)
-            hid = F.gelu(torch.baddbmm(self.dec_hidden_b, codes, self.dec_hidden_w)).unbind(0)
-            upd = torch.cat([dec(x) for x, dec in zip(hid, self.dec_out, strict=True)], dim=1)
-            upd = upd.index_select(1, self.dec_perm)  # (B, n_state), packed order
+            emb = emb.view(bsz, nb, self.emb_dim).transpose(0, 1)  # (nb, B, E)
+            code = F.gelu(torch.baddbmm(cond_codes[k], emb, step_w[k]))  # (nb, B, h)
+            hid = F.gelu(torch.baddbmm(self.dec_hidden_b, code, self.dec_hidden_w))
+            slots = torch.baddbmm(self.dec_out_b, hid, self.dec_out_w)  # (nb, B, max_out)
+            upd = slots.transpose(0, 1).reshape(bsz, -1).index_select(1, self.dec_index)
             rms = ((upd.square() @ self.seg_onehot) / self.seg_len + _EPS).sqrt()  # (B, T)
             scale = (self.seg_ref / rms) @ self.seg_onehot.t()  # (B, n_state)
             state = state - etas[k] * upd * scale
@@ -223,7 +193,7 @@ class OptimisationHypernet(nn.Module):
         out: dict[str, Weight] = {}
         for i, m in enumerate(self.mats):
             out[m.name] = LowRankWeight(theta0[m.name], self.left[i], core[:, i], self.right[i])
-        for v, x in zip(self.vecs, state[:, self.n_core:].split([v.shape[0] for v in self.vecs],
-                                                                 dim=1), strict=True):
+        vecs = state[:, self.n_core:].split([v.shape[0] for v in self.vecs], dim=1)
+        for v, x in zip(self.vecs, vecs, strict=True):
             out[v.name] = x
         return out
