@@ -34,24 +34,10 @@ def demo_seeds(params: DemoParams):
     return range(params.seed_start, params.seed_start + params.max_attempts)
 
 
-def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: str = "") -> dict:
-    """Record ``params.per_task`` successful demos of ``task``; returns a summary dict."""
-    from mani_skill.utils.wrappers.record import RecordEpisode
-
-    from hypertasr.sim.make import make_env
+def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[dict]]:
+    """Run the solver on successive demo seeds through a ``RecordEpisode`` env, keeping successes."""
     from hypertasr.sim.solvers import run_solver
 
-    get_task(task)
-    out_dir = Path(out_dir)
-    tmp = out_dir.with_name(out_dir.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-
-    env = make_env(task, render=False, max_steps=params.max_steps)
-    env = RecordEpisode(
-        env, str(tmp), trajectory_name="trajectory", save_video=False, save_on_reset=False,
-        record_env_state=True, source_type="motionplanning", source_desc="hypertasr scripted solver",
-    )
     episodes, skipped = [], []
     bar = tqdm(total=params.per_task, desc=f"demos {task}", unit="demo")
     for seed in demo_seeds(params):
@@ -74,6 +60,27 @@ def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: 
             skipped.append(dict(seed=seed, reason=res.reason))
             log.info("%s: seed %d skipped (%s)", task, seed, res.reason)
     bar.close()
+    return episodes, skipped
+
+
+def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: str = "") -> dict:
+    """Record ``params.per_task`` successful demos of ``task``; returns a summary dict."""
+    from mani_skill.utils.wrappers.record import RecordEpisode
+
+    from hypertasr.sim.make import make_env
+
+    get_task(task)
+    out_dir = Path(out_dir)
+    tmp = out_dir.with_name(out_dir.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+
+    env = make_env(task, render=False, max_steps=params.max_steps)
+    env = RecordEpisode(
+        env, str(tmp), trajectory_name="trajectory", save_video=False, save_on_reset=False,
+        record_env_state=True, source_type="motionplanning", source_desc="hypertasr scripted solver",
+    )
+    episodes, skipped = record_demos(env, task, params)
     env.close()
     if len(episodes) < params.per_task:
         shutil.rmtree(tmp, ignore_errors=True)

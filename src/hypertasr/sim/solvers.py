@@ -88,7 +88,10 @@ def _grasp_pose(u, actor, closing_hint: np.ndarray | None = None) -> sapien.Pose
     approaching = np.array([0, 0, -1])
     closing_dir = u.agent.tcp.pose.to_transformation_matrix()[0, :3, 1].cpu().numpy()
     if closing_hint is not None:
-        closing_dir = np.asarray(closing_hint, dtype=np.float64)
+        # The gripper is symmetric: of +-hint take the one nearer the current closing axis,
+        # so the wrist turns as little as possible (large turns run into joint limits).
+        hint = np.asarray(closing_hint, dtype=np.float64)
+        closing_dir = hint if float(hint @ closing_dir) >= 0 else -hint
     info = compute_grasp_info_by_obb(obb, approaching=approaching, target_closing=closing_dir, depth=0.025)
     return u.agent.build_grasp_pose(approaching, info["closing"], actor.pose.sp.p)
 
