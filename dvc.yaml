@@ -65,3 +65,58 @@ stages:
           cache: false
       - reports/tables/dataset.tex:
           cache: false
+  language:
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 HF_HUB_OFFLINE=1
+      TRANSFORMERS_OFFLINE=1 python stages/language.py
+    deps:
+      - stages/language.py
+      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/sim/tasks
+      - src/hypertasr/sim/base.py
+    params:
+      - profile
+      - tasks
+      - language
+    outs:
+      - data/language
+  progress_encoder:
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 python stages/progress_encoder.py
+    deps:
+      - stages/progress_encoder.py
+      - data/keyposes
+      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/encoders/io.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/train
+    params:
+      - profile
+      - tasks
+      - seed
+      - progress_encoder
+    outs:
+      - data/encoders/progress_encoder
+  backbone:
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 python stages/backbone.py
+    deps:
+      - stages/backbone.py
+      - data/keyposes
+      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/io.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/train
+    params:
+      - profile
+      - tasks
+      - seed
+      - backbone
+    outs:
+      - data/encoders/backbone

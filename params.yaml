@@ -22,3 +22,45 @@ keyposes:
   stop_velocity: 0.1
   stop_buffer: 4
   depth_max: 2.0
+seed: 0
+language:
+  max_length: 32
+progress_encoder:
+  image_size: 64
+  latent_dim: 64
+  channels:
+  - 32
+  - 64
+  - 128
+  - 128
+  kl_weight: 0.1
+  train:
+    steps: 2000
+    batch_size: 32
+    optimizer: adam
+    lr: 0.001
+    weight_decay: 0.0
+    schedule: constant
+    warmup: 0
+    grad_clip: 0.0
+    checkpoint_every: 500
+    log_every: 50
+    num_threads: 1
+backbone:
+  width: 32
+  stride: 8
+  blocks: 2
+  mask_ratio: 0.5
+  mask_patch: 8
+  train:
+    steps: 1000
+    batch_size: 32
+    optimizer: adamw
+    lr: 0.001
+    weight_decay: 0.05
+    schedule: cosine
+    warmup: 100
+    grad_clip: 0.0
+    checkpoint_every: 500
+    log_every: 50
+    num_threads: 1

@@ -15,9 +15,13 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import yaml
+
+if TYPE_CHECKING:
+    from hypertasr.encoders.backbone import BackboneConfig
+    from hypertasr.encoders.vae import VAEConfig
 
 T = TypeVar("T")
 
@@ -72,6 +76,27 @@ class KeyposeParams:
 
 
 @dataclass(frozen=True)
+class LanguageParams:
+    max_length: int = 32
+    """Tokens kept per instruction (MiniLM wordpieces, incl. [CLS]/[SEP])."""
+
+    def validate(self, key: str) -> None:
+        _check(4 <= self.max_length <= 256, f"{key}.max_length", f"must be in [4, 256], got {self.max_length}")
+
+
+def _vae_default():
+    from hypertasr.encoders.vae import VAEConfig
+
+    return VAEConfig()
+
+
+def _backbone_default():
+    from hypertasr.encoders.backbone import BackboneConfig
+
+    return BackboneConfig()
+
+
+@dataclass(frozen=True)
 class Params:
     profile: str = "default"
     """Name of the profile these params came from; recorded in every output."""
@@ -79,6 +104,11 @@ class Params:
     """Tasks of the suite to run (see hypertasr.sim.suite.TASKS)."""
     demos: DemoParams = field(default_factory=DemoParams)
     keyposes: KeyposeParams = field(default_factory=KeyposeParams)
+    seed: int = 0
+    """Seed of the encoder pretraining stages (progress_encoder, backbone)."""
+    language: LanguageParams = field(default_factory=LanguageParams)
+    progress_encoder: VAEConfig = field(default_factory=_vae_default)
+    backbone: BackboneConfig = field(default_factory=_backbone_default)
 
     def validate(self, key: str) -> None:
         from hypertasr.sim.registry import TASK_NAMES
@@ -124,9 +154,18 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     return value
 
 
+def _section_types() -> dict[str, type]:
+    """Section classes defined beside the code that uses them (imported lazily: they import us)."""
+    from hypertasr.encoders.backbone import BackboneConfig
+    from hypertasr.encoders.vae import VAEConfig
+    from hypertasr.train.config import TrainConfig
+
+    return {"VAEConfig": VAEConfig, "BackboneConfig": BackboneConfig, "TrainConfig": TrainConfig}
+
+
 def from_dict(cls: type[T], data: Mapping[str, Any], key: str = "") -> T:
     """Build dataclass ``cls`` from ``data``; unknown keys and bad values raise ParamsError."""
-    hints = typing.get_type_hints(cls)
+    hints = typing.get_type_hints(cls, localns=_section_types())
     names = {f.name for f in dataclasses.fields(cls)}
     for k in data:
         full = f"{key}.{k}" if key else str(k)
@@ -136,11 +175,30 @@ def from_dict(cls: type[T], data: Mapping[str, Any], key: str = "") -> T:
         if f.name in data:
             full = f"{key}.{f.name}" if key else f.name
             kwargs[f.name] = _coerce(data[f.name], hints[f.name], full)
-    obj = cls(**kwargs)
+    try:
+        obj = cls(**kwargs)
+    except ParamsError as exc:
+        raise ParamsError(_qualify(str(exc), key)) from None
     validate = getattr(obj, "validate", None)
     if validate is not None:
         validate(key)
     return obj
+
+
+def _qualify(message: str, key: str) -> str:
+    """Prefix the key a nested section's own check names ('train.lr') with where it sits
+    ('progress_encoder.train.lr')."""
+    prefix = "params key '"
+    if not key or not message.startswith(prefix):
+        return message
+    inner = message[len(prefix):].split("'", 1)[0]
+    if inner.startswith(key):
+        return message
+    head, _, last = key.rpartition(".")
+    if inner.split(".")[0] == last:
+        full = f"{head}.{inner}" if head else inner
+        return message.replace(f"{prefix}{inner}'", f"{prefix}{full}'", 1)
+    return message
 
 
 def load_params(path: str | Path = "params.yaml") -> Params:

@@ -31,3 +31,13 @@ def tiny_backbone() -> TinyBackbone:
 @pytest.fixture
 def tiny_batch(tiny_cfg: ModelConfig) -> dict[str, torch.Tensor]:
     return synthetic_batch(tiny_cfg, batch_size=2, seed=7)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """The tensors here are tiny: a second intra-op thread only adds fork/join
+    latency, which on a busy 2-core machine can cost seconds per test."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -118,11 +118,13 @@ class ModelConfig:
         b = self.scene_bounds
         check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
               "must be (x_min, y_min, z_min, x_max, y_max, z_max) with min < max")
-        positive = [f.name for f in fields(self) if f.type in ("int", "float")
-                    and f.name not in ("distill_weight",)]
-        for name in positive:
-            check(getattr(self, name) > 0, name, "must be > 0")
-        check(self.distill_weight >= 0, "distill_weight", "must be >= 0")
+        for f in fields(self):
+            if f.type not in ("int", "float"):
+                continue
+            if f.name.endswith("_weight"):  # a loss weight may be 0 (ablations)
+                check(getattr(self, f.name) >= 0, f.name, "must be >= 0")
+            else:
+                check(getattr(self, f.name) > 0, f.name, "must be > 0")
         check(self.image_size % 8 == 0, "image_size", "must be a multiple of 8")
         check(self.voxel_size % 4 == 0 and self.voxel_size >= 12, "voxel_size",
               "must be a multiple of 4 and >= 12 (the adapter UNet halves it 3 times)")

@@ -1,8 +1,14 @@
 """DDPM noise schedules (training) and deterministic DDIM sampling steps.
 
 Schedules as in diffusers, which 3D Diffuser Actor uses: ``scaled_linear``
-(betas linear in sqrt from 1e-4 to 0.02) for the position and ``cosine``
-(``squaredcos_cap_v2``, Nichol & Dhariwal) for the rotation.
+(betas linear in sqrt) for the position and ``cosine`` (``squaredcos_cap_v2``,
+Nichol & Dhariwal) for the rotation.
+
+One deliberate difference: diffusers' scaled_linear betas (1e-4 to 0.02) are
+tuned for 1000 steps.  With 100 steps, as 3DDA and the paper train, they end at
+alpha_bar_T = 0.48, so the last training step is still mostly signal while
+sampling starts from pure noise.  We scale the beta range by 1000 / T, which
+gives the 1000-step schedule's end point (alpha_bar_T ~ 0) at any T.
 """
 
 from __future__ import annotations
@@ -18,7 +24,10 @@ __all__ = ["make_betas", "NoiseSchedule", "ddim_timesteps"]
 def make_betas(kind: str, timesteps: int) -> Tensor:
     """(T,) float64 betas of a named schedule."""
     if kind == "scaled_linear":
-        return torch.linspace(1e-4**0.5, 0.02**0.5, timesteps, dtype=torch.float64) ** 2
+        k = 1000.0 / timesteps
+        betas = torch.linspace((1e-4 * k) ** 0.5, (0.02 * k) ** 0.5, timesteps,
+                               dtype=torch.float64) ** 2
+        return betas.clamp(max=0.999)
     if kind == "cosine":
         def abar(t: float) -> float:
             return math.cos((t / timesteps + 0.008) / 1.008 * math.pi / 2) ** 2

@@ -1,0 +1,1 @@
+"""Stage bodies that glue the library together (one function per stage)."""

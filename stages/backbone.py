@@ -1,0 +1,22 @@
+"""Stage backbone: pretrain (self-supervised), then freeze, the 2D feature backbone.
+
+Stands in for 3D Diffuser Actor's frozen CLIP ResNet-50.  Reads params
+`backbone`, `seed`, `tasks`, `profile` and every task's keyframe RGB under
+data/keyposes/; writes data/encoders/backbone/.
+"""
+
+from hypertasr import stage
+from hypertasr.pipeline.encoders import run_backbone
+
+
+def main() -> None:
+    p = stage.parser(__doc__)
+    p.add_argument("--keyposes", default="data/keyposes", help="keyposes root folder")
+    p.add_argument("--out", default="data/encoders/backbone", help="output folder")
+    args = p.parse_args()
+    params = stage.load(args)
+    run_backbone(params, args.keyposes, args.out)
+
+
+if __name__ == "__main__":
+    main()

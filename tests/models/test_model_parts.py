@@ -1,0 +1,85 @@
+"""Diffusion schedule and sampler, renderer geometry, attention, determinism."""
+
+import pytest
+import torch
+
+from hypertasr.models import build_policy, get_variant
+from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps, make_betas
+from hypertasr.models.layers import Attention
+from hypertasr.models.pointcloud_policy import lift_points
+from hypertasr.models.renderer import VolumeRenderer
+
+
+def test_schedules():
+    for kind in ("scaled_linear", "cosine"):
+        betas = make_betas(kind, 100)
+        assert betas.shape == (100,) and (betas > 0).all() and (betas < 1).all()
+        abar = NoiseSchedule(kind, 100).abar
+        assert (abar[1:] < abar[:-1]).all() and abar[-1] < 0.01  # ends at (nearly) pure noise
+    # scaled_linear at T = 1000 is diffusers' schedule exactly
+    b1000 = make_betas("scaled_linear", 1000)
+    assert torch.isclose(b1000[0], torch.tensor(1e-4, dtype=torch.float64))
+    assert torch.isclose(b1000[-1], torch.tensor(0.02, dtype=torch.float64))
+    with pytest.raises(ValueError, match="known"):
+        make_betas("linear", 10)
+    assert ddim_timesteps(100, 10) == [99, 89, 79, 69, 59, 49, 39, 29, 19, 9]
+    assert ddim_timesteps(100, 1) == [99]
+
+
+def test_ddim_with_the_true_noise_recovers_the_sample():
+    sched = NoiseSchedule("cosine", 100)
+    x0 = torch.rand(4, 9) * 2 - 1
+    noise = torch.randn(4, 9)
+    xt = sched.add_noise(x0, noise, torch.full((4,), 60))
+    x_prev = sched.ddim_step(xt, noise, 60, 30)
+    assert torch.allclose(x_prev, sched.add_noise(x0, noise, torch.full((4,), 30)), atol=1e-5)
+    assert torch.allclose(sched.ddim_step(xt, noise, 60, -1), x0, atol=1e-5)
+
+
+def test_renderer_rays_cross_the_box_through_the_surface(tiny_cfg, tiny_batch):
+    r = VolumeRenderer(4, 3, tiny_cfg.scene_bounds, n_rays=32, n_samples=4)
+    torch.manual_seed(0)
+    pix = r._pick_pixels(tiny_batch["valid"])
+    assert tiny_batch["valid"].flatten(1).gather(1, pix).all()  # valid pixels only
+    origin, d, t0, t1 = r.rays(tiny_batch, pix)
+    depth = tiny_batch["depth"].flatten(1).gather(1, pix)
+    assert ((t0 <= depth + 1e-4) & (depth <= t1 + 1e-4)).all()
+    surface = origin + depth[..., None] * d  # the pixel's point, from the ray
+    pts = tiny_batch["points"].flatten(2).transpose(1, 2)
+    expect = pts.gather(1, pix[..., None].expand(-1, -1, 3))
+    assert torch.allclose(surface, expect, atol=1e-4)
+
+
+def test_lift_points_averages_valid_points_only():
+    pts = torch.arange(16.0).reshape(1, 1, 4, 4).expand(1, 3, 4, 4)
+    valid = torch.ones(1, 1, 4, 4, dtype=torch.bool)
+    valid[0, 0, 0, 0] = False  # drop the value 0 from the first 2x2 cell {0, 1, 4, 5}
+    valid[0, 0, 2:, 2:] = False  # the last cell has no valid point
+    xyz, ok = lift_points(pts, valid, (2, 2))
+    assert torch.allclose(xyz[0, 0], torch.full((3,), 10 / 3))
+    assert ok.tolist() == [[True, True, True, False]]
+
+
+def test_rotary_attention_is_translation_invariant():
+    torch.manual_seed(0)
+    attn = Attention(12, 2)
+    q, kv = torch.randn(1, 3, 12), torch.randn(1, 5, 12)
+    qp, kp = torch.rand(1, 3, 3), torch.rand(1, 5, 3)
+    shift = torch.tensor([0.3, -0.2, 0.5])
+    a = attn(q, kv, None, qp, kp)
+    b = attn(q, kv, None, qp + shift, kp + shift)
+    assert torch.allclose(a, b, atol=1e-5)
+    assert not torch.allclose(a, attn(q, kv, None, qp, kp + shift), atol=1e-3)
+
+
+@pytest.mark.parametrize("name", ["gnfactor_hypertasr_distill", "3dda_hypertasr_theta_omega",
+                                  "3dda_transformer"])
+def test_training_uses_only_deterministic_ops(name, tiny_cfg, tiny_backbone, tiny_batch):
+    torch.use_deterministic_algorithms(True)
+    try:
+        torch.manual_seed(0)
+        policy = build_policy(get_variant(name), tiny_cfg, tiny_backbone)
+        policy.compute_loss(tiny_batch)["total"].backward()
+        policy.predict(tiny_batch)
+    finally:
+        torch.use_deterministic_algorithms(False)
