@@ -120,3 +120,35 @@ stages:
       - backbone
     outs:
       - data/encoders/backbone
+  train:
+    matrix:
+      variant: ${train_runs.variants}
+      seed: ${train_runs.seeds}
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0
+      python stages/train.py --variant ${item.variant} --seed ${item.seed}
+    deps:
+      - stages/train.py
+      - data/keyposes
+      - data/language
+      - data/encoders/backbone
+      - data/encoders/progress_encoder
+      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/models
+      - src/hypertasr/train
+      - src/hypertasr/encoders
+    params:
+      - profile
+      - tasks
+      - scene_bounds
+      - model
+      - train
+      - train_augment_shift
+      - variants.${item.variant}
+      - keyposes.image_size
+      - progress_encoder.latent_dim
+    outs:
+      - runs/train/${item.variant}-${item.seed}
+      - runs/timing/${item.variant}-${item.seed}.json

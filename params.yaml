@@ -64,3 +64,82 @@ backbone:
     checkpoint_every: 500
     log_every: 50
     num_threads: 1
+scene_bounds:
+- -0.45
+- -0.4
+- -0.05
+- 0.35
+- 0.4
+- 0.75
+model:
+  voxel_size: 16
+  voxel_encoder_width: 16
+  voxel_feature_dim: 32
+  voxel_patch: 2
+  perceiver_dim: 64
+  perceiver_latents: 64
+  perceiver_layers: 2
+  pc_dim: 60
+  pc_heads: 2
+  diffusion_timesteps: 100
+  sampling_steps: 10
+  hypernet_steps: 8
+  hypernet_rank: 8
+train:
+  steps: 2000
+  batch_size: 8
+  optimizer: adam
+  lr: 0.0001
+  weight_decay: 0.0
+  schedule: cosine
+  warmup: 100
+  grad_clip: 10.0
+  checkpoint_every: 500
+  log_every: 20
+  num_threads: 1
+variants:
+  gnfactor:
+    optimizer: lamb
+    lr: 0.0005
+  gnfactor_hypertasr:
+    optimizer: lamb
+    lr: 0.0005
+  gnfactor_hypertasr_distill:
+    optimizer: lamb
+    lr: 0.0005
+  gnfactor_hypertasr_tau:
+    optimizer: lamb
+    lr: 0.0005
+  gnfactor_hypertasr_theta_omega:
+    optimizer: lamb
+    lr: 0.0005
+  3dda:
+    optimizer: adam
+    lr: 0.0001
+  3dda_transformer:
+    optimizer: adam
+    lr: 0.0001
+  3dda_hypertasr:
+    optimizer: adam
+    lr: 0.0001
+  3dda_hypertasr_tau:
+    optimizer: adam
+    lr: 0.0001
+  3dda_hypertasr_theta_omega:
+    optimizer: adam
+    lr: 0.0001
+train_runs:
+  variants:
+  - gnfactor
+  - gnfactor_hypertasr
+  - gnfactor_hypertasr_distill
+  - gnfactor_hypertasr_tau
+  - gnfactor_hypertasr_theta_omega
+  - 3dda
+  - 3dda_transformer
+  - 3dda_hypertasr
+  - 3dda_hypertasr_tau
+  - 3dda_hypertasr_theta_omega
+  seeds:
+  - 0
+train_augment_shift: 0.05

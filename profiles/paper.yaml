@@ -10,3 +10,15 @@ progress_encoder:
 backbone:
   width: 64
   train: {steps: 20000, batch_size: 64}
+model:
+  voxel_size: 100
+  voxel_feature_dim: 128
+  voxel_patch: 5
+  perceiver_dim: 512
+  perceiver_latents: 2048
+  perceiver_layers: 6
+  pc_dim: 120
+  pc_heads: 4
+train:
+  steps: 200000
+  batch_size: 1

@@ -11,5 +11,24 @@ progress_encoder:
   train: {steps: 10, batch_size: 4, checkpoint_every: 5, log_every: 5}
 backbone:
   width: 8
+  stride: 4             # 64 px / 4 = 16: the 2D adapter needs >= 9 per side
   blocks: 1
   train: {steps: 10, batch_size: 4, warmup: 2, checkpoint_every: 5, log_every: 5}
+model:
+  voxel_size: 12
+  voxel_encoder_width: 4
+  voxel_feature_dim: 8
+  perceiver_dim: 24
+  perceiver_latents: 8
+  perceiver_layers: 1
+  pc_dim: 12
+  pc_heads: 2
+  sampling_steps: 2
+  hypernet_steps: 2
+  hypernet_rank: 2
+train:
+  steps: 4
+  batch_size: 2
+  warmup: 1
+  checkpoint_every: 2
+  log_every: 2

@@ -22,6 +22,8 @@ import yaml
 if TYPE_CHECKING:
     from hypertasr.encoders.backbone import BackboneConfig
     from hypertasr.encoders.vae import VAEConfig
+    from hypertasr.models.config import ModelConfig
+    from hypertasr.train.config import TrainConfig
 
 T = TypeVar("T")
 
@@ -84,6 +86,27 @@ class LanguageParams:
         _check(4 <= self.max_length <= 256, f"{key}.max_length", f"must be in [4, 256], got {self.max_length}")
 
 
+@dataclass(frozen=True)
+class TrainRuns:
+    variants: tuple[str, ...] = ()
+    """Variants to train and evaluate (the train@/eval@ matrix's first axis)."""
+    seeds: tuple[int, ...] = (0,)
+    """Training seeds (the matrix's second axis)."""
+
+    def validate(self, key: str) -> None:
+        from hypertasr.models.variants import variant_names
+
+        known = variant_names()
+        _check(len(self.variants) > 0, f"{key}.variants", "must name at least one variant")
+        for i, v in enumerate(self.variants):
+            _check(v in known, f"{key}.variants[{i}]", f"unknown variant '{v}'; known: {', '.join(known)}")
+        _check(len(set(self.variants)) == len(self.variants), f"{key}.variants", "lists a variant twice")
+        _check(len(self.seeds) > 0 and len(set(self.seeds)) == len(self.seeds), f"{key}.seeds",
+               "must be a non-empty list of distinct seeds")
+        for i, s in enumerate(self.seeds):
+            _check(0 <= s < 1000, f"{key}.seeds[{i}]", f"must be in [0, 1000), got {s}")
+
+
 def _vae_default():
     from hypertasr.encoders.vae import VAEConfig
 
@@ -94,6 +117,18 @@ def _backbone_default():
     from hypertasr.encoders.backbone import BackboneConfig
 
     return BackboneConfig()
+
+
+def _model_default():
+    from hypertasr.models.config import ModelConfig
+
+    return ModelConfig()
+
+
+def _train_default():
+    from hypertasr.train.config import TrainConfig
+
+    return TrainConfig()
 
 
 @dataclass(frozen=True)
@@ -109,6 +144,18 @@ class Params:
     language: LanguageParams = field(default_factory=LanguageParams)
     progress_encoder: VAEConfig = field(default_factory=_vae_default)
     backbone: BackboneConfig = field(default_factory=_backbone_default)
+    scene_bounds: tuple[float, ...] = (-0.45, -0.4, -0.05, 0.35, 0.4, 0.75)
+    """Workspace (x_min, y_min, z_min, x_max, y_max, z_max) in metres: the voxel grid's box,
+    point-cloud crop and position normalisation."""
+    model: ModelConfig = field(default_factory=_model_default)
+    """Model sizes shared by every variant (scene_bounds, image_size, psi_dim come from above)."""
+    train: TrainConfig = field(default_factory=_train_default)
+    """Training settings shared by every variant; `variants.<name>` overrides some per variant."""
+    variants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per-variant overrides of `train` (the paper: LAMB 5e-4 for GNFactor, Adam 1e-4 for 3DDA)."""
+    train_runs: TrainRuns = field(default_factory=TrainRuns)
+    train_augment_shift: float = 0.0
+    """Max random scene translation (metres) per axis during training; 0 disables."""
 
     def validate(self, key: str) -> None:
         from hypertasr.sim.registry import TASK_NAMES
@@ -118,6 +165,38 @@ class Params:
             _check(t in TASK_NAMES, f"tasks[{i}]", f"unknown task '{t}'; known: {', '.join(TASK_NAMES)}")
         _check(len(set(self.tasks)) == len(self.tasks), "tasks", "lists a task twice")
         _check(self.profile.replace("_", "").isalnum(), "profile", f"must be a plain name, got {self.profile!r}")
+        _check(0 <= self.train_augment_shift <= 0.5, "train_augment_shift",
+               f"must be in [0, 0.5], got {self.train_augment_shift}")
+        b = self.scene_bounds
+        _check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
+               f"must be [x_min, y_min, z_min, x_max, y_max, z_max] with min < max, got {list(b)}")
+        if self.train_runs.variants:
+            from hypertasr.models.variants import variant_names
+
+            for name in self.variants:
+                _check(name in variant_names(), f"variants.{name}",
+                       f"unknown variant; known: {', '.join(variant_names())}")
+            for name in self.train_runs.variants:
+                _check(name in self.variants, f"variants.{name}", "missing: every trained variant needs "
+                       "its block (use {} for no overrides)")
+                self.train_config(name)  # overrides must form a valid TrainConfig
+
+    def train_config(self, variant: str) -> TrainConfig:
+        """`train` with the variant's overrides applied (errors name `variants.<variant>.<key>`)."""
+        base = to_dict(self.train)
+        for k in self.variants.get(variant, {}):
+            _check(k in base, f"variants.{variant}.{k}", f"unknown key; known: {', '.join(sorted(base))}")
+        merged = {**base, **self.variants.get(variant, {})}
+        try:
+            return from_dict(type(self.train), merged, "train")
+        except ParamsError as exc:
+            raise ParamsError(str(exc).replace("'train.", f"'variants.{variant}.", 1)) from None
+
+    def model_config(self) -> ModelConfig:
+        """`model` with scene_bounds, image size and psi width taken from their own params."""
+        return dataclasses.replace(self.model, scene_bounds=tuple(self.scene_bounds),
+                                   image_size=self.keyposes.image_size,
+                                   psi_dim=self.progress_encoder.latent_dim)
 
 
 def _coerce(value: Any, tp: Any, key: str) -> Any:
@@ -150,7 +229,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     if origin is dict:
         _check(isinstance(value, Mapping), key, f"must be a mapping, got {type(value).__name__}")
         _k_tp, v_tp = typing.get_args(tp)
-        return {k: _coerce(v, v_tp, f"{key}.{k}") for k, v in value.items()}
+        return {k: _coerce(v if v is not None else {}, v_tp, f"{key}.{k}") for k, v in value.items()}
     return value
 
 
@@ -158,9 +237,11 @@ def _section_types() -> dict[str, type]:
     """Section classes defined beside the code that uses them (imported lazily: they import us)."""
     from hypertasr.encoders.backbone import BackboneConfig
     from hypertasr.encoders.vae import VAEConfig
+    from hypertasr.models.config import ModelConfig
     from hypertasr.train.config import TrainConfig
 
-    return {"VAEConfig": VAEConfig, "BackboneConfig": BackboneConfig, "TrainConfig": TrainConfig}
+    return {"VAEConfig": VAEConfig, "BackboneConfig": BackboneConfig, "TrainConfig": TrainConfig,
+            "ModelConfig": ModelConfig}
 
 
 def from_dict(cls: type[T], data: Mapping[str, Any], key: str = "") -> T:
@@ -179,6 +260,8 @@ def from_dict(cls: type[T], data: Mapping[str, Any], key: str = "") -> T:
         obj = cls(**kwargs)
     except ParamsError as exc:
         raise ParamsError(_qualify(str(exc), key)) from None
+    except ValueError as exc:  # a section class's own check (e.g. ModelConfigError)
+        raise ParamsError(f"params key '{key}': {exc}") from None
     validate = getattr(obj, "validate", None)
     if validate is not None:
         validate(key)

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import yaml
 
-# Outputs that hold wall-clock measurements; they are checked for presence, not bytes.
-TIMING_SUFFIXES = ("timing.json",)
+# Outputs that hold wall-clock measurements: not compared (their bytes change run to run).
+TIMING_PREFIXES = ("runs/timing/",)
 
 
 def stage_hashes(lock_path: str | Path) -> dict[str, dict[str, str]]:
@@ -26,7 +26,7 @@ def stage_hashes(lock_path: str | Path) -> dict[str, dict[str, str]]:
     for stage, info in sorted(lock.get("stages", {}).items()):
         outs = {}
         for o in info.get("outs", []):
-            if o["path"].endswith(TIMING_SUFFIXES):
+            if o["path"].startswith(TIMING_PREFIXES):
                 continue
             outs[o["path"]] = o["md5"]
         out[stage] = outs

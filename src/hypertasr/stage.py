@@ -15,13 +15,21 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
-def load(args: argparse.Namespace, task: str | None = None) -> Params:
-    """Validate params (and the task, if given) before any work starts; exit 2 on bad input."""
+def load(args: argparse.Namespace, task: str | None = None, variant: str | None = None,
+         seed: int | None = None) -> Params:
+    """Validate params (and the task, variant and seed, if given) before any work starts;
+    exit 2 on bad input."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         params = load_params(args.params)
         if task is not None and task not in params.tasks:
             raise ParamsError(f"params key 'tasks': task '{task}' is not in tasks ({', '.join(params.tasks)})")
+        if variant is not None and variant not in params.train_runs.variants:
+            raise ParamsError(f"params key 'train_runs.variants': variant '{variant}' is not listed "
+                              f"({', '.join(params.train_runs.variants)})")
+        if seed is not None and seed not in params.train_runs.seeds:
+            raise ParamsError(f"params key 'train_runs.seeds': seed {seed} is not listed "
+                              f"({', '.join(map(str, params.train_runs.seeds))})")
     except ParamsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from exc

@@ -48,6 +48,7 @@ def toy_runs(tmp_path_factory):
     env = dict(os.environ)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env["PATH"]
     env["DVC_NO_ANALYTICS"] = "1"
+    env["PYTHONPATH"] = str(work / "src")  # the scratch copy's code, not the editable install's
     git = ["git", "-c", "user.email=ci@example.invalid", "-c", "user.name=ci"]
     _run(["git", "init", "-q"], work, env)
     _run([*git, "add", "-A"], work, env)

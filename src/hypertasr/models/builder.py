@@ -17,6 +17,7 @@ from hypertasr.models.awareness import ConditionCrossAttention, NoAwareness
 from hypertasr.models.config import ModelConfig
 from hypertasr.models.hypertasr.adapter import HyperTASRAdapter
 from hypertasr.models.hypertasr.condition import ConditionEncoder
+from hypertasr.models.hypertasr.unet import MIN_SIZE
 from hypertasr.models.pointcloud_policy import PointCloudPolicy
 from hypertasr.models.policy import FrozenBackbone, Policy
 from hypertasr.models.renderer import VolumeRenderer
@@ -65,8 +66,8 @@ def build_policy(spec: VariantSpec, cfg: ModelConfig, backbone: nn.Module | None
 
     assert frozen is not None
     feat = cfg.image_size // frozen.stride
-    if spec.awareness == "hypernet" and feat < 9:
-        raise ValueError(f"the 2D adapter needs feature maps of at least 9 x 9; image_size "
+    if spec.awareness == "hypernet" and feat < MIN_SIZE:
+        raise ValueError(f"the 2D adapter needs feature maps of at least {MIN_SIZE} per side; image_size "
                          f"{cfg.image_size} / backbone stride {frozen.stride} = {feat}")
     awareness = build_awareness(spec, cfg, frozen.out_channels, dim=2)
     return PointCloudPolicy(cfg, frozen, awareness)

@@ -30,8 +30,9 @@ What the paper (and HyPoGen, which targets small MLPs) leaves open, and what we 
   huge here.  Each matrix is summarised by its sketch ``U^T W V`` (p x p,
   layer-normalised), exact and cheap because
   ``U^T W_b V = U^T theta_0 V + (U^T U) D_b (V^T V)``; one linear map of all
-  sketches and all gain/shift vectors gives every block's embedding, so each
-  block's update sees the whole network's current weights.
+  sketches and all gain/shift vectors gives the embedding of the current
+  weights, which every block's update reads (each update sees the whole
+  network's current weights).
 - Update normalisation.  HyPoGen layer-normalises every update.  Each update
   tensor here is scaled to unit RMS times a reference size (for a matrix the
   init std of theta_0 times sqrt(rows * cols) / p, so that with orthonormal
@@ -43,7 +44,7 @@ What the paper (and HyPoGen, which targets small MLPs) leaves open, and what we 
   estimates).  That is 2 x (number of layers) sequential small ops per step,
   which dominated CPU time in a first version; here an update block is one
   GELU layer per UNet block, batched over blocks: ``code = gelu(W_k emb + C_k(cond))``,
-  followed by the shared two-layer decoder.
+  followed by the shared linear decoder of each block.
 
 Cost: a training step runs this K times, so a step is a fixed, small number of
 batched ops (about 30, whatever the number of layers): all cores and gain/shift
@@ -125,7 +126,8 @@ class OptimisationHypernet(nn.Module):
         # function of the layout, not learned state).
         self.register_buffer("seg_onehot", F.one_hot(owner, len(seg_len)).float(),
                              persistent=False)  # (n_state, T)
-        self.register_buffer("seg_len", torch.tensor(seg_len, dtype=torch.float32), persistent=False)
+        self.register_buffer("seg_mean", F.one_hot(owner, len(seg_len)).float()
+                             / torch.tensor(seg_len, dtype=torch.float32), persistent=False)
         self.register_buffer("seg_ref", torch.tensor(ref), persistent=False)
         # Each block's decoder writes its own cores and vectors into a slot of
         # width max_out (padded, so all blocks are one batched matmul);
@@ -150,13 +152,14 @@ class OptimisationHypernet(nn.Module):
         # update subspaces and weight embedding (shared across steps)
         self.left = nn.ParameterList(_orthonormal(m.matrix_shape[0], p) for m in self.mats)
         self.right = nn.ParameterList(_orthonormal(m.matrix_shape[1], p) for m in self.mats)
-        self.embed = nn.Linear(n_state, nb * e)
+        # one embedding of the whole network's weights, read by every block's
+        # update layer (a per-block embedding made this linear's weight
+        # gradient, recomputed at each of the K steps, the largest cost)
+        self.embed = nn.Linear(n_state, e)
         # update blocks: per step k and UNet block, gelu(W_k emb + C_k(cond))
         self.cond_codes = MLP(cond_dim, h, steps * nb * h)
         self.step_w = _param(steps, nb, e, h, fan_in=e)
-        # update decoder (shared across steps): code -> hidden -> the block's updates
-        self.dec_hidden_w = _param(nb, h, h, fan_in=h)
-        self.dec_hidden_b = nn.Parameter(torch.zeros(nb, 1, h))
+        # update decoder (shared across steps): code -> the block's updates
         self.dec_out_w = _param(nb, h, max_out, fan_in=h)
         self.dec_out_b = nn.Parameter(torch.zeros(nb, 1, max_out))
         self.step_sizes = nn.Parameter(torch.full((steps,), float(step_init)))
@@ -173,21 +176,20 @@ class OptimisationHypernet(nn.Module):
         # (K, nb, B, h): each step's condition code, per UNet block
         cond_codes = self.cond_codes(cond).view(bsz, self.n_steps, nb, -1).permute(1, 2, 0, 3)
         step_w = self.step_w.unbind(0)  # unbind: one stack in backward, not K zero-filled copies
-        etas = self.step_sizes.unbind(0)
+        step_ref = (self.step_sizes[:, None] * self.seg_ref).unbind(0)  # eta_k * size, (T,)
 
         for k in range(self.n_steps):
             # embed the current weights: exact sketches U^T W V and the vectors
             core = state[:, : self.n_core].view(bsz, n_m, p, p)
             sketch = F.layer_norm((sk0 + gram_u @ core @ gram_v).flatten(2), (p * p,))
             emb = self.embed(torch.cat([sketch.flatten(1), state[:, self.n_core:]], dim=1))
-            emb = emb.view(bsz, nb, self.emb_dim).transpose(0, 1)  # (nb, B, E)
+            emb = emb.expand(nb, bsz, self.emb_dim)  # (nb, B, E), a view
             code = F.gelu(torch.baddbmm(cond_codes[k], emb, step_w[k]))  # (nb, B, h)
-            hid = F.gelu(torch.baddbmm(self.dec_hidden_b, code, self.dec_hidden_w))
-            slots = torch.baddbmm(self.dec_out_b, hid, self.dec_out_w)  # (nb, B, max_out)
+            slots = torch.baddbmm(self.dec_out_b, code, self.dec_out_w)  # (nb, B, max_out)
             upd = slots.transpose(0, 1).reshape(bsz, -1).index_select(1, self.dec_index)
-            rms = ((upd.square() @ self.seg_onehot) / self.seg_len + _EPS).sqrt()  # (B, T)
-            scale = (self.seg_ref / rms) @ self.seg_onehot.t()  # (B, n_state)
-            state = state - etas[k] * upd * scale
+            inv_rms = torch.rsqrt(upd.square() @ self.seg_mean + _EPS)  # (B, T)
+            scale = (step_ref[k] * inv_rms) @ self.seg_onehot.t()  # (B, n_state)
+            state = torch.addcmul(state, upd, scale, value=-1.0)
 
         core = state[:, : self.n_core].view(bsz, n_m, p, p)
         out: dict[str, Weight] = {}

@@ -25,14 +25,16 @@ Parameter tensors are named ``enc{i}_conv3``, ``enc{i}_conv1``, ``enc{i}_gain``,
 ``enc{i}_shift``, ``dec{j}_convT``, ``dec{j}_gain``, ``dec{j}_shift``.  A tensor
 with the layer's own shape is shared by the batch; one with an extra leading
 batch dimension is applied per sample with a grouped convolution (batch folded
-into the groups), never a Python loop over samples; a :class:`LowRankWeight`
-(shared base + per-sample low-rank update) is applied in factored form.
+into the groups), never a Python loop over samples.  The hypernetwork's output,
+a :class:`LowRankWeight` (shared theta_0 + per-sample low-rank update), is
+applied in factored form, which is what the adapter's forward uses; the tests
+check it against the grouped convolution with the materialised weights.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -40,10 +42,20 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-__all__ = ["ParamSpec", "UNetLayout", "LowRankWeight", "unet_forward", "init_unet_params"]
+__all__ = [
+    "MIN_SIZE",
+    "ParamSpec",
+    "UNetLayout",
+    "LowRankWeight",
+    "unet_forward",
+    "init_unet_params",
+]
 
 LEAKY_SLOPE = 0.01
 DEPTH = 3
+MIN_SIZE = 2**DEPTH + 1
+"""Smallest input size per axis: the deepest level must keep more than one
+element, which InstanceNorm needs in training (9 -> 5 -> 3 -> 2)."""
 
 
 @dataclass(frozen=True)
@@ -109,11 +121,6 @@ class UNetLayout:
             ]
         return specs
 
-    def min_size(self) -> int:
-        """Smallest size per axis for which the deepest level keeps more than one
-        element, which InstanceNorm needs in training (9 -> 5 -> 3 -> 2)."""
-        return 2 ** DEPTH + 1
-
 
 def init_unet_params(specs: list[ParamSpec]) -> nn.ParameterDict:
     """PyTorch's default conv init for weights; norm gain 1 and shift 0."""
@@ -164,7 +171,7 @@ def _batched(w: Tensor, spec_ndim: int) -> bool:
     return w.dim() == spec_ndim + 1
 
 
-def _grouped(op, x: Tensor, w: Tensor, **kw) -> Tensor:  # noqa: ANN001
+def _grouped(op: Callable[..., Tensor], x: Tensor, w: Tensor, **kw: object) -> Tensor:
     """Apply ``op`` per sample by folding the batch into the channel groups:
     x (B, Cin, *S), w (B * C0, C1, k..) -> (B, C', *S')."""
     b = x.shape[0]
@@ -175,6 +182,11 @@ def _grouped(op, x: Tensor, w: Tensor, **kw) -> Tensor:  # noqa: ANN001
 def _conv(x: Tensor, w: Weight, dim: int, stride: int, padding: int) -> Tensor:
     """(B, Cin, S) * weight (Cout, Cin, k..), (B, Cout, Cin, k..) or low-rank -> (B, Cout, S')."""
     conv = F.conv2d if dim == 2 else F.conv3d
+    if isinstance(w, LowRankWeight) and stride == 1 and all(k == 1 for k in w.base.shape[2:]):
+        # a 1x1 conv is a matmul: form the small per-sample (Cout, Cin) weights
+        mix = (w.left @ w.core) @ w.right.t()  # (B, Cout, Cin)
+        wb = w.base.flatten(1) + mix
+        return (wb @ x.flatten(2)).reshape(x.shape[0], -1, *x.shape[2:])
     if isinstance(w, LowRankWeight):
         cout, cin, p = w.base.shape[0], w.base.shape[1], w.right.shape[1]
         filters = w.right.t().reshape(p, cin, *w.base.shape[2:])

@@ -1,0 +1,85 @@
+"""Body of the ``train@<variant>-<seed>`` stage."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import shutil
+from pathlib import Path
+
+import torch
+
+from hypertasr.config import Params
+from hypertasr.io import read_json, write_json
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT_ROOT = Path("runs/checkpoints")
+"""Resumable checkpoints live outside the stage outputs, so DVC's clean-up before a rerun
+does not delete them and a killed run resumes where it stopped."""
+
+
+def load_frozen_encoders(root: str | Path = "data/encoders"):
+    from hypertasr.encoders.io import load_encoder
+
+    root = Path(root)
+    return load_encoder(root / "backbone" / "model"), load_encoder(root / "progress_encoder" / "model")
+
+
+def build_dataset(params: Params, progress_encoder, keyposes_root="data/keyposes", language_dir="data/language"):
+    from hypertasr.data.dataset import KeyposeDataset
+
+    ds = KeyposeDataset(keyposes_root, params.tasks, language_dir, progress_encoder=progress_encoder,
+                        scene_bounds=params.scene_bounds)
+    ds.precompute_psi()
+    return ds
+
+
+def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timing_path: str | Path,
+              encoders_root: str | Path = "data/encoders", keyposes_root: str | Path = "data/keyposes",
+              language_dir: str | Path = "data/language", checkpoint_root: str | Path = CHECKPOINT_ROOT) -> dict:
+    """Train one variant with one seed; writes weights, fingerprint, curves and metrics to ``out_dir``
+    and the wall-clock measurements to ``timing_path``."""
+    from hypertasr.models.builder import build_policy
+    from hypertasr.models.policy import count_parameters
+    from hypertasr.models.variants import get_variant
+    from hypertasr.train.fingerprint import fingerprint
+    from hypertasr.train.loop import train
+
+    spec = get_variant(variant)
+    cfg = params.train_config(variant)
+    torch.set_num_threads(cfg.num_threads)
+    backbone, progress = load_frozen_encoders(encoders_root)
+    dataset = build_dataset(params, progress, keyposes_root, language_dir)
+    log.info("train %s seed %d: %s", variant, seed, dataset.describe())
+    torch.manual_seed(seed)
+    policy = build_policy(spec, params.model_config(), backbone=backbone)
+
+    out_dir, timing_path = Path(out_dir), Path(timing_path)
+    if out_dir.exists():
+        shutil.rmtree(out_dir)
+    # A checkpoint is only resumed by the very same run: same initial weights (architecture,
+    # seed, frozen encoders), training config and data.
+    key = hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=_plain(cfg),
+                                         data=dataset.describe(), augment=params.train_augment_shift),
+                                    sort_keys=True).encode()).hexdigest()[:16]
+    ckpt_dir = Path(checkpoint_root) / f"{variant}-{seed}" / key
+    result = train(policy, dataset, cfg, out_dir, seed, ckpt_dir=ckpt_dir,
+                   augment=dataset.augmentation(params.train_augment_shift) if params.train_augment_shift else None,
+                   desc=f"train {variant}-{seed}")
+    timing_path.parent.mkdir(parents=True, exist_ok=True)
+    shutil.move(str(out_dir / "timing.json"), timing_path)
+    metrics = read_json(out_dir / "metrics.json")
+    metrics.update(variant=variant, seed=seed, profile=params.profile, paradigm=spec.paradigm,
+                   parameters=count_parameters(policy), trainable_parameters=count_parameters(policy, True))
+    write_json(out_dir / "metrics.json", metrics)
+    write_json(out_dir / "config.json", dict(variant=variant, seed=seed, profile=params.profile,
+                                             train=_plain(cfg), model=_plain(params.model_config())))
+    return dict(result=result, metrics=metrics)
+
+
+def _plain(obj):
+    from hypertasr.config import to_dict
+
+    return to_dict(obj)
