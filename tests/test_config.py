@@ -42,6 +42,14 @@ def test_profiles_validate():
         ({"demos__colour": 1}, "demos.colour"),
         ({"tasks": ["pick_cube", "open_drawer"]}, "tasks[1]"),
         ({"demos__seed_start": 5}, "demos.seed_start"),
+        ({"train_runs__variants": ["gnfactor", "perceiver"]}, "train_runs.variants[1]"),
+        ({"train__lr": 5.0}, "train.lr"),
+        ({"variants__gnfactor": {"optimiser": "lamb"}}, "variants.gnfactor.optimiser"),
+        ({"variants__3dda": {"lr": -1.0}}, "variants.3dda.lr"),
+        ({"progress_encoder__train__steps": 0}, "progress_encoder.train.steps"),
+        ({"backbone__stride": 3}, "backbone.stride"),
+        ({"scene_bounds": [0, 0, 0, -1, 1, 1]}, "scene_bounds"),
+        ({"model__voxel_size": 10}, "model"),
     ],
 )
 def test_bad_params_name_the_key(tmp_path, override, key):
@@ -77,6 +85,16 @@ def test_stage_rejects_bad_input_before_work(tmp_path):
     assert "demos.per_task" in r.stderr
     assert (out / "keep.txt").read_text() == "precious"
     assert time.time() - t < 20  # no simulator was started
+
+
+def test_variant_override_applies():
+    from hypertasr.config import from_dict, Params
+
+    params = from_dict(Params, resolve_profile("default", ROOT))
+    assert params.train_config("gnfactor").optimizer == "lamb"
+    assert params.train_config("3dda").optimizer == "adam"
+    assert params.train_config("3dda").steps == params.train.steps
+    assert params.model_config().image_size == params.keyposes.image_size
 
 
 def test_stage_rejects_task_not_in_params(tmp_path):
