@@ -88,7 +88,7 @@ def test_stage_rejects_bad_input_before_work(tmp_path):
 
 
 def test_variant_override_applies():
-    from hypertasr.config import from_dict, Params
+    from hypertasr.config import Params, from_dict
 
     params = from_dict(Params, resolve_profile("default", ROOT))
     assert params.train_config("gnfactor").optimizer == "lamb"

@@ -19,6 +19,18 @@ BENCH_TASKS = ("pick_cube", "stack_cube", "push_cube")
 ROOT = Path(__file__).resolve().parents[3]
 
 
+def _solve_all(env, task: str, seeds: list[int]) -> None:
+    from hypertasr.sim.solvers import run_solver
+
+    for s in seeds:
+        run_solver(env, task, s)
+
+
+def _render_all(renderer, frames: list[dict]) -> None:
+    for f in frames:
+        renderer.render(f)
+
+
 def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
     """Bare solver vs the demos stage's recording loop, side by side in one process."""
     from mani_skill.utils.wrappers.record import RecordEpisode
@@ -28,7 +40,6 @@ def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
     from hypertasr.data.trajectories import read_episodes
     from hypertasr.io import read_json
     from hypertasr.sim.make import make_env
-    from hypertasr.sim.solvers import run_solver
 
     params = replace(DemoParams(), per_task=demos, max_attempts=demos * 3)
     print(f"== demo throughput: {demos} demos x {BENCH_TASKS}, {repeats} alternating repeats")
@@ -41,8 +52,8 @@ def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
         seeds = list(range(params.seed_start, params.seed_start + demos))
         bare, rec = [], []
         for _ in range(repeats):
-            bare.append(timed(lambda: [run_solver(bare_env, task, s) for s in seeds]))
-            rec.append(timed(lambda: record_demos(rec_env, task, params)))
+            bare.append(timed(_solve_all, bare_env, task, seeds))
+            rec.append(timed(record_demos, rec_env, task, params))
         r = median(rec) / median(bare)
         ratios.append(r)
         print(f"{task}: bare {fmt(bare)} | recorded {fmt(rec)} | "
@@ -64,7 +75,7 @@ def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
             r = FrameRenderer("stack_cube", size)
             r.reset(meta[0]["seed"])
             frames = [eps[0].state_at(t) for t in range(0, eps[0].num_frames, 10)]
-            times = [timed(lambda: [r.render(f) for f in frames]) for _ in range(repeats)]
+            times = [timed(_render_all, r, frames) for _ in range(repeats)]
             print(f"{size}x{size}: {len(frames) / median(times):.1f} frames/s ({fmt(times)} for {len(frames)} frames)")
             r.close()
 
@@ -113,9 +124,9 @@ def bench_stages(repeats: int = 3) -> None:
     for profile in ("toy", "default"):
         work = _scratch_repo()
         subprocess.run([sys.executable, "-m", "hypertasr", "profile", profile], cwd=work, check=True, env=env)
-        t = timed(lambda: subprocess.run(["dvc", "repro", *data_stages], cwd=work, check=True, env=env,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        noop = [timed(lambda: subprocess.run(["dvc", "repro", *data_stages], cwd=work, check=True, env=env,
-                                             stdout=subprocess.DEVNULL)) for _ in range(repeats)]
+        cmd = ["dvc", "repro", *data_stages]
+        quiet = dict(cwd=work, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        t = timed(subprocess.run, cmd, **quiet)
+        noop = [timed(subprocess.run, cmd, **quiet) for _ in range(repeats)]
         print(f"{profile}: data stages {t:.1f} s ({t / 60:.2f} min); no-op dvc repro {fmt(noop)}")
         shutil.rmtree(work, ignore_errors=True)

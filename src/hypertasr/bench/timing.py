@@ -7,9 +7,10 @@ import time
 from collections.abc import Callable
 
 
-def timed(fn: Callable[[], object]) -> float:
+def timed(fn: Callable[..., object], *args, **kwargs) -> float:
+    """Wall seconds of ``fn(*args, **kwargs)``."""
     t = time.perf_counter()
-    fn()
+    fn(*args, **kwargs)
     return time.perf_counter() - t
 
 
