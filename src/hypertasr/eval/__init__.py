@@ -1,0 +1,1 @@
+"""Closed-loop keypose evaluation: environment and policy interfaces, the executor, the oracle."""
