@@ -65,14 +65,14 @@ backbone:
     log_every: 50
     num_threads: 1
 scene_bounds:
-- -0.45
 - -0.4
-- -0.05
-- 0.35
-- 0.4
-- 0.75
+- -0.33
+- -0.02
+- 0.26
+- 0.33
+- 0.64
 model:
-  voxel_size: 16
+  voxel_size: 24
   voxel_encoder_width: 16
   voxel_feature_dim: 32
   voxel_patch: 2

@@ -34,9 +34,9 @@ backbone:               # stands in for 3DDA's frozen CLIP ResNet-50; masked-aut
   train: {steps: 1000, batch_size: 32, optimizer: adamw, lr: 0.001, weight_decay: 0.05,
           schedule: cosine, warmup: 100, grad_clip: 0.0, checkpoint_every: 500, log_every: 50,
           num_threads: 1}
-scene_bounds: [-0.45, -0.4, -0.05, 0.35, 0.4, 0.75]   # a 0.8 m cube around the table workspace
+scene_bounds: [-0.40, -0.33, -0.02, 0.26, 0.33, 0.64]  # a 0.66 m cube: every demo target and object
 model:                  # sizes; scene_bounds, image_size and psi_dim come from the keys above
-  voxel_size: 16
+  voxel_size: 24        # 2.75 cm voxels (paper: 100 over 1 m)
   voxel_encoder_width: 16
   voxel_feature_dim: 32
   voxel_patch: 2

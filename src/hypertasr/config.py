@@ -144,7 +144,7 @@ class Params:
     language: LanguageParams = field(default_factory=LanguageParams)
     progress_encoder: VAEConfig = field(default_factory=_vae_default)
     backbone: BackboneConfig = field(default_factory=_backbone_default)
-    scene_bounds: tuple[float, ...] = (-0.45, -0.4, -0.05, 0.35, 0.4, 0.75)
+    scene_bounds: tuple[float, ...] = (-0.40, -0.33, -0.02, 0.26, 0.33, 0.64)
     """Workspace (x_min, y_min, z_min, x_max, y_max, z_max) in metres: the voxel grid's box,
     point-cloud crop and position normalisation."""
     model: ModelConfig = field(default_factory=_model_default)

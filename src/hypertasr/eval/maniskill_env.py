@@ -50,6 +50,8 @@ class MotionParams:
     """'screw_then_rrt' (straight line, else RRTConnect), 'rrt_connect' (always), or 'screw' (never RRT)."""
     rrt_time: float = 1.0
     """RRTConnect time limit per move (seconds)."""
+    closed_command: float = -1.0
+    """Gripper action of a closed keypose (-1 fully closed; the open command is 1)."""
     gripper_steps: int = 6
     """Control steps to open or close the gripper (as the demo solvers)."""
     settle_steps: int = 10
@@ -267,7 +269,7 @@ class ManiSkillEvalEnv:
         return int(self.u.elapsed_steps[0])
 
     def _step(self, arm_qpos: np.ndarray) -> None:
-        grip = 1.0 if self._gripper_open else -1.0  # PandaArmMotionPlanningSolver.OPEN / CLOSED
+        grip = 1.0 if self._gripper_open else self.motion.closed_command
         self.env.step(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
 
     def _scene_cloud(self, points: np.ndarray, valid: np.ndarray, seg: np.ndarray) -> np.ndarray:
