@@ -26,7 +26,7 @@ test-fast: setup
 	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not sim and not e2e" tests
 
 bench: setup
-	$(BIN)/python -m hypertasr.bench
+	$(BIN)/python -m hypertasr.bench all
 
 lint: setup
 	$(BIN)/ruff check src stages tests

@@ -72,7 +72,7 @@ scene_bounds:
 - 0.33
 - 0.64
 model:
-  voxel_size: 24
+  voxel_size: 20
   voxel_encoder_width: 16
   voxel_feature_dim: 32
   voxel_patch: 2
@@ -86,7 +86,7 @@ model:
   hypernet_steps: 8
   hypernet_rank: 8
 train:
-  steps: 2000
+  steps: 1500
   batch_size: 8
   optimizer: adam
   lr: 0.0001

@@ -36,7 +36,7 @@ backbone:               # stands in for 3DDA's frozen CLIP ResNet-50; masked-aut
           num_threads: 1}
 scene_bounds: [-0.40, -0.33, -0.02, 0.26, 0.33, 0.64]  # a 0.66 m cube: every demo target and object
 model:                  # sizes; scene_bounds, image_size and psi_dim come from the keys above
-  voxel_size: 24        # 2.75 cm voxels (paper: 100 over 1 m)
+  voxel_size: 20        # 3.3 cm voxels (paper: 100 over 1 m); 24 projects to 2.35 CPU-hours of training
   voxel_encoder_width: 16
   voxel_feature_dim: 32
   voxel_patch: 2
@@ -50,7 +50,7 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   hypernet_steps: 8
   hypernet_rank: 8
 train:                  # shared by every variant
-  steps: 2000
+  steps: 1500           # 10 variants fit in 2 h on 2 cores (make bench models)
   batch_size: 8
   optimizer: adam
   lr: 0.0001

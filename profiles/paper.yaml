@@ -22,3 +22,9 @@ model:
 train:
   steps: 200000
   batch_size: 1
+variants:               # the paper trains 3DDA for 600k iterations (GNFactor: 200k)
+  3dda: {steps: 600000}
+  3dda_transformer: {steps: 600000}
+  3dda_hypertasr: {steps: 600000}
+  3dda_hypertasr_tau: {steps: 600000}
+  3dda_hypertasr_theta_omega: {steps: 600000}

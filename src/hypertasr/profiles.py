@@ -17,8 +17,12 @@ def deep_merge(base: dict, overlay: dict, key: str = "") -> dict:
     out = dict(base)
     for k, v in overlay.items():
         full = f"{key}.{k}" if key else k
-        if k not in base:
+        # variants.<name> blocks are free-form overrides (checked against `train` on load).
+        if k not in base and not full.startswith("variants."):
             raise ParamsError(f"params key '{full}': unknown key in profile overlay")
+        if k not in base:
+            out[k] = v
+            continue
         out[k] = deep_merge(base[k], v, full) if isinstance(v, dict) and isinstance(base[k], dict) else v
     return out
 

@@ -1,4 +1,4 @@
-"""`python -m hypertasr.bench [data|stages|all]`."""
+"""`python -m hypertasr.bench [data|stages|solvers|models|all]`."""
 
 from __future__ import annotations
 
@@ -7,20 +7,37 @@ import argparse
 
 def main() -> None:
     p = argparse.ArgumentParser(prog="hypertasr.bench", description=__doc__)
-    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "all"],
+    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "all"],
                    help="data: throughput and recording overhead; stages: timed dvc repro of the data "
                         "stages (toy and default) and the no-op repro; solvers: solver success over "
-                        "50 seeds per task")
-    p.add_argument("--repeats", type=int, default=3, help="repeats for medians")
+                        "50 seeds per task; models: seconds per 1k training steps, parameters and peak "
+                        "memory of every trained variant at params.yaml's settings")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="repeats for medians (default 3; models: 5 timed rounds)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="models: torch threads (default params train.num_threads)")
+    p.add_argument("--warmup", type=int, default=2, help="models: untimed warm-up rounds")
+    p.add_argument("--params", default="params.yaml", help="models: params file to read")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="models: override a params key for this benchmark only (repeatable), "
+                        "e.g. --set model.voxel_size=20; the params file is not changed")
     args = p.parse_args()
-    from hypertasr.bench import data
 
-    if args.what in ("data", "all"):
-        data.bench_throughput(args.repeats)
-    if args.what in ("solvers", "all"):
-        data.bench_solver_rates()
-    if args.what in ("stages", "all"):
-        data.bench_stages(args.repeats)
+    if args.what in ("data", "solvers", "stages", "all"):
+        from hypertasr.bench import data
+
+        repeats = args.repeats or 3
+        if args.what in ("data", "all"):
+            data.bench_throughput(repeats)
+        if args.what in ("solvers", "all"):
+            data.bench_solver_rates()
+        if args.what in ("stages", "all"):
+            data.bench_stages(repeats)
+    if args.what in ("models", "all"):
+        from hypertasr.bench import models
+
+        models.bench_models(repeats=args.repeats or 5, threads=args.threads, params_path=args.params,
+                            overrides=args.overrides, warmup=args.warmup)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,15 @@ seen by the front camera: the last observation's point cloud minus the robot
 the target TCP (the object in or at the gripper), minus the table around the
 robot base.  With ``ignore_collision`` True only self-collision is checked.
 
+Gripper: after the move the gripper is commanded (``gripper_steps`` control
+steps when it changes, the arm holding its last path target), then the arm
+holds still for ``settle_steps`` before success is checked.  "Closed" is the
+task's demonstrator command (``DEMO_CLOSED_COMMAND``, -1 unless noted).
+
+Stepping never renders (the env's obs mode is switched to "none"; rendering
+every control step costs about 0.2 s at 128 px); ``observe`` renders through
+ManiSkill's own ``get_obs``, the path the keypose stage's samples come from.
+
 Determinism: mplib 0.1.1 draws IK restarts and invalid-start perturbations
 from libc ``rand()`` and RRTConnect / path simplification from OMPL's global
 seed generator; both are reseeded from the episode seed on every reset (see
@@ -43,6 +52,14 @@ from hypertasr.geometry import depth_to_world, quat_angle, quat_canonical
 
 PLANNERS = ("screw_then_rrt", "rrt_connect", "screw")
 
+# The gripper action the demonstrator closes with, where it is not -1 (a keypose only says
+# "closed").  ManiSkill's LiftPegUpright solver closes to -0.6 (finger target 0 m): the loose
+# grip lets the peg, held near one end, pivot upright under gravity; at -0.8 or -1 it stays
+# rigid and the oracle fails on every demo.  A firm -1 grip is needed elsewhere: at -0.6 the
+# L-shaped tool of pull_cube_tool turns in the fingers when lifted (oracle 0/20).
+DEMO_CLOSED_COMMAND = {"lift_peg_upright": -0.6}
+DEFAULT_CLOSED_COMMAND = -1.0
+
 
 @dataclass(frozen=True)
 class MotionParams:
@@ -50,8 +67,12 @@ class MotionParams:
     """'screw_then_rrt' (straight line, else RRTConnect), 'rrt_connect' (always), or 'screw' (never RRT)."""
     rrt_time: float = 1.0
     """RRTConnect time limit per move (seconds)."""
-    closed_command: float = -1.0
-    """Gripper action of a closed keypose (-1 fully closed; the open command is 1)."""
+    closed_command: float | None = None
+    """Gripper action of a closed keypose (open is 1); None: the task's demonstrator grip
+    (``DEMO_CLOSED_COMMAND``)."""
+    joint_limit_scale: float = 0.9
+    """Fraction of the Panda's joint velocity and acceleration limits paths are timed with
+    (ManiSkill's planner default 0.9)."""
     gripper_steps: int = 6
     """Control steps to open or close the gripper (as the demo solvers)."""
     settle_steps: int = 10
@@ -72,6 +93,10 @@ class MotionParams:
     def __post_init__(self):
         if self.planner not in PLANNERS:
             raise ValueError(f"unknown planner {self.planner!r}; known: {', '.join(PLANNERS)}")
+        if self.closed_command is not None and not -1 <= self.closed_command < 1:
+            raise ValueError(f"closed_command must be in [-1, 1), got {self.closed_command}")
+        if not 0 < self.joint_limit_scale <= 1:
+            raise ValueError(f"joint_limit_scale must be in (0, 1], got {self.joint_limit_scale}")
         if not self.rrt_time > 0:
             raise ValueError(f"rrt_time must be > 0, got {self.rrt_time}")
         if self.gripper_steps < 1 or self.settle_steps < 0:
@@ -138,6 +163,8 @@ class ManiSkillEvalEnv:
         self.u._obs_mode = "none"
         self.u._reward_mode = "none"
         self._times = {"render": 0.0, "planning": 0.0, "simulation": 0.0}
+        self.closed_command = (self.motion.closed_command if self.motion.closed_command is not None
+                               else DEMO_CLOSED_COMMAND.get(task, DEFAULT_CLOSED_COMMAND))
         self._gripper_open = True
         self._arm_target: np.ndarray | None = None
         self._cloud: np.ndarray | None = None
@@ -148,7 +175,9 @@ class ManiSkillEvalEnv:
 
     # ------------------------------------------------------------ protocol
     def reset(self, seed: int, variation: int | None = None) -> Observation:
-        from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotionPlanningSolver
+        from mani_skill.examples.motionplanning.panda.motionplanner import (
+            PandaArmMotionPlanningSolver,
+        )
 
         t = time.perf_counter()
         seed_planners(seed)
@@ -158,7 +187,8 @@ class ManiSkillEvalEnv:
         # A fresh planner per episode: no collision cloud or planner state carries over.
         self._solver = PandaArmMotionPlanningSolver(
             self.env, debug=False, vis=False, base_pose=robot.pose, visualize_target_grasp_pose=False,
-            print_env_info=False,
+            print_env_info=False, joint_vel_limits=self.motion.joint_limit_scale,
+            joint_acc_limits=self.motion.joint_limit_scale,
         )
         self._gripper_open = True
         self._arm_target = self._qpos()[:7].copy()
@@ -269,7 +299,7 @@ class ManiSkillEvalEnv:
         return int(self.u.elapsed_steps[0])
 
     def _step(self, arm_qpos: np.ndarray) -> None:
-        grip = 1.0 if self._gripper_open else self.motion.closed_command
+        grip = 1.0 if self._gripper_open else self.closed_command
         self.env.step(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
 
     def _scene_cloud(self, points: np.ndarray, valid: np.ndarray, seg: np.ndarray) -> np.ndarray:
