@@ -17,9 +17,9 @@ status to tell "pose unreachable" (no IK solution) from "no plan found".
 
 Collisions: with ``ignore_collision`` False the planner gets the scene as
 seen by the front camera: the last observation's point cloud minus the robot
-(by segmentation), minus points within ``clear_radius`` of the current and
-the target TCP (the object in or at the gripper), minus the table around the
-robot base.  With ``ignore_collision`` True only self-collision is checked.
+(by segmentation), minus points inside the gripper's own volume at the
+current and at the target pose (the object in or at the gripper, the table
+under a grasp's fingertips), minus the table around the robot base.  With ``ignore_collision`` True only self-collision is checked.
 
 Gripper: after the move the gripper is commanded (``gripper_steps`` control
 steps when it changes, the arm holding its last path target), then the arm
@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from hypertasr.eval.interface import NO_PLAN, UNREACHABLE, MoveResult, Observation
-from hypertasr.geometry import depth_to_world, quat_angle, quat_canonical
+from hypertasr.geometry import depth_to_world, quat_angle, quat_canonical, quat_to_matrix
 
 PLANNERS = ("screw_then_rrt", "rrt_connect", "screw")
 
@@ -59,6 +59,15 @@ PLANNERS = ("screw_then_rrt", "rrt_connect", "screw")
 # L-shaped tool of pull_cube_tool turns in the fingers when lifted (oracle 0/20).
 DEMO_CLOSED_COMMAND = {"lift_peg_upright": -0.6}
 DEFAULT_CLOSED_COMMAND = -1.0
+
+# The open Panda gripper in its TCP frame (x: across the fingers' width, y: the closing
+# direction, z: the approach direction), from the hand and finger meshes: (low, high) corners.
+# The object being grasped or just released, and the table under a grasp's fingertips, lie in
+# there; the move's start and goal configurations occupy it by definition.
+GRIPPER_BOXES = (
+    ((-0.011, -0.066, -0.045), (0.011, 0.066, 0.009)),  # fingers, open
+    ((-0.032, -0.104, -0.129), (0.032, 0.104, -0.037)),  # hand
+)
 
 
 @dataclass(frozen=True)
@@ -81,8 +90,9 @@ class MotionParams:
     """A target closer than this (metres) and ``reached_angle`` is already reached: no move."""
     reached_angle: float = 1e-2
     """Radians; see ``reached_position``."""
-    clear_radius: float = 0.06
-    """Scene points within this distance (metres) of the current or target TCP are not obstacles."""
+    clear_margin: float = 0.015
+    """Scene points inside the gripper's volume (``GRIPPER_BOXES``) grown by this margin (metres),
+    at the current and at the target pose, are not obstacles."""
     base_clear_radius: float = 0.2
     """Table points within this xy distance of the robot base are not obstacles (they touch link 0)."""
     point_radius: float = 5e-3
@@ -102,7 +112,7 @@ class MotionParams:
         if self.gripper_steps < 1 or self.settle_steps < 0:
             raise ValueError(f"gripper_steps must be >= 1 and settle_steps >= 0, got "
                              f"{self.gripper_steps}, {self.settle_steps}")
-        for name in ("reached_position", "reached_angle", "clear_radius", "base_clear_radius",
+        for name in ("reached_position", "reached_angle", "clear_margin", "base_clear_radius",
                      "point_radius", "depth_max"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
@@ -141,6 +151,17 @@ def seed_planners(seed: int) -> bool:
         _OMPL_SET_SEED(ctypes.c_ulong(s))
         return True
     return False
+
+
+def in_gripper(points: np.ndarray, pose7: np.ndarray, margin: float) -> np.ndarray:
+    """(N,) bool: which of the (N, 3) world points lie in the gripper's boxes at TCP ``pose7``,
+    each grown by ``margin``."""
+    rot = quat_to_matrix(np.asarray(pose7[3:], dtype=np.float64))
+    local = (np.asarray(points, dtype=np.float64) - pose7[:3]) @ rot  # world -> TCP frame
+    out = np.zeros(len(local), dtype=bool)
+    for lo, hi in GRIPPER_BOXES:
+        out |= np.all((local >= np.subtract(lo, margin)) & (local <= np.add(hi, margin)), axis=1)
+    return out
 
 
 # -------------------------------------------------------------- environment
@@ -323,9 +344,8 @@ class ManiSkillEvalEnv:
         use_pc = not ignore_collision
         if use_pc:
             pts = self._cloud
-            far = (np.linalg.norm(pts - here[:3], axis=1) > self.motion.clear_radius) & (
-                np.linalg.norm(pts - goal[:3], axis=1) > self.motion.clear_radius)
-            pts = pts[far]
+            pts = pts[~(in_gripper(pts, here, self.motion.clear_margin)
+                        | in_gripper(pts, goal, self.motion.clear_margin))]
             use_pc = len(pts) > 0
             if use_pc:
                 planner.update_point_cloud(pts, radius=self.motion.point_radius)
