@@ -176,7 +176,7 @@ def test_oracle_holds_its_last_keypose():
     assert pol.act(None, "").position[0] == 0.1
 
 
-def _write_keyposes(tmp_path, seeds, goals):
+def _write_keyposes(tmp_path, seeds, goals, variations=None):
     kdir, ddir = tmp_path / "keyposes", tmp_path / "demos"
     kdir.mkdir()
     ddir.mkdir()
@@ -188,22 +188,29 @@ def _write_keyposes(tmp_path, seeds, goals):
     np.save(kdir / "target_pose.npy", np.array([r[2] for r in rows], np.float32))
     np.save(kdir / "target_open.npy", np.array([r[3] for r in rows], np.float32))
     np.save(kdir / "target_ignore_collision.npy", np.array([r[4] for r in rows], np.float32))
-    eps = [dict(episode=i, seed=s, variation=0) for i, s in enumerate(seeds)]
+    variations = variations or [0] * len(seeds)
+    eps = [dict(episode=i, seed=s, variation=v) for i, (s, v) in enumerate(zip(seeds, variations, strict=True))]
     (kdir / "meta.json").write_text(json.dumps(dict(image_size=64, episodes=eps)))
     (ddir / "episodes.json").write_text(json.dumps(dict(episodes=eps)))
     return kdir, ddir
 
 
 def test_oracle_replays_demo_keyposes_through_the_executor(tmp_path):
-    seeds = [11, 12]
-    goals = [FakeEnv().reset(s).points[0, 0].astype(np.float64) for s in seeds]
-    kdir, ddir = _write_keyposes(tmp_path, seeds, goals)
+    seeds, env, goals, variations = [11, 12], FakeEnv(), [], []
+    for s in seeds:  # what each seed resets to in the fake env
+        goals.append(env.reset(s).points[0, 0].astype(np.float64))
+        variations.append(env.variation)
+    kdir, ddir = _write_keyposes(tmp_path, seeds, goals, variations)
     demos = load_demo_keyposes(kdir, ddir)
     assert [d["seed"] for d in demos] == seeds
     first = demos[0]["keyposes"]
     assert [k.open for k in first] == [True, False] and [k.ignore_collision for k in first] == [False, True]
     results = run_oracle_episodes(FakeEnv(), demos, max_keyposes=25)
     assert [r.success for r in results] == [True, True] and [r.keyposes_used for r in results] == [2, 2]
+    # A demo whose seed resets to another variation is not this env's scene: refuse to score it.
+    demos[0]["variation"] += 1
+    with pytest.raises(ValueError, match="does not reproduce the demo's scene"):
+        run_oracle_episodes(FakeEnv(), demos[:1])
 
 
 def test_oracle_refuses_mismatched_seeds(tmp_path):

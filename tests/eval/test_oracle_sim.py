@@ -44,10 +44,13 @@ def test_oracle_succeeds(demo_data, task):
     assert sum(res.times.values()) <= res.wall_time * 1.05
 
 
-def _final_state(env) -> dict:
-    from mani_skill.utils import common
+def _final_state(env) -> np.ndarray:
+    """Every actor's and articulation's state (poses, velocities, joint positions), flattened."""
 
-    return common.flatten_state_dict(env.u.get_state_dict(), use_torch=False)
+    def flat(d):
+        return [x for k in sorted(d) for x in (flat(d[k]) if isinstance(d[k], dict) else [d[k]])]
+
+    return np.concatenate([np.asarray(t.cpu()).ravel() for t in flat(env.u.get_state_dict())])
 
 
 @pytest.mark.parametrize("planner", ["screw_then_rrt", "rrt_connect"])
@@ -63,7 +66,7 @@ def test_episode_is_a_function_of_its_seed(demo_data, planner):
     motion = MotionParams(planner=planner)
 
     def episode(env, seed):
-        r = run_episode(env, OraclePolicy(demo["keyposes"]), seed, 25, demo["variation"])
+        r = run_episode(env, OraclePolicy(demo["keyposes"]), seed, 25)
         return (r.success, r.keyposes_used, r.failure_reason, r.planners), _final_state(env)
 
     env = ManiSkillEvalEnv(task, image_size=IMAGE_SIZE, motion=motion)
@@ -93,8 +96,8 @@ def test_observation_matches_the_keypose_samples(demo_data):
     ep = read_json(keys / "meta.json")["episodes"][0]
     env = ManiSkillEvalEnv(task, image_size=IMAGE_SIZE)
     try:
-        obs = env.reset(ep["seed"], ep["variation"])
-        assert env.instruction == ep["instruction"]
+        obs = env.reset(ep["seed"])
+        assert env.variation == ep["variation"] and env.instruction == ep["instruction"]
     finally:
         env.close()
     for field in ("rgb", "depth", "points", "intrinsics", "extrinsics", "gripper_pose"):
@@ -113,10 +116,26 @@ def test_unreachable_and_blocked_moves_are_told_apart(demo_data):
         q = obs.gripper_pose[3:]
         far = env.move_to(np.array([1.5, 0.0, 0.3, *q]), ignore_collision=True)
         assert not far.ok and far.reason == UNREACHABLE, far
-        # 8 cm under the table top: IK finds it without the scene, the camera's table blocks it.
-        into = env.move_to(np.array([0.05, 0.0, -0.08, *q]), ignore_collision=False)
+        # 20 cm under the table top: IK finds it without the scene; with it, the wrist is in the
+        # table the camera sees (outside the gripper's own exempt volume).
+        into = env.move_to(np.array([-0.2, 0.0, -0.2, *q]), ignore_collision=False)
         assert not into.ok and into.reason == NO_PLAN, into
         ok = env.move_to(np.array([*(obs.gripper_pose[:3] + [0.05, 0.0, -0.05]), *q]), ignore_collision=False)
         assert ok.ok and ok.planner == "screw", ok
     finally:
         env.close()
+
+
+def test_closed_command_is_the_demonstrators(demo_data):
+    """The executor closes the gripper as each task's demo solver did (the table in
+    maniskill_env must follow the solvers)."""
+    import h5py
+
+    from hypertasr.eval.maniskill_env import DEFAULT_CLOSED_COMMAND, DEMO_CLOSED_COMMAND
+
+    for task in TASK_NAMES:
+        _, demos = demo_data(task)
+        with h5py.File(demos / "trajectory.h5", "r") as f:
+            grip = f["traj_0"]["actions"][:, -1]
+        expected = DEMO_CLOSED_COMMAND.get(task, DEFAULT_CLOSED_COMMAND)
+        assert float(grip.min()) == pytest.approx(expected, abs=1e-6), task

@@ -19,7 +19,9 @@ Collisions: with ``ignore_collision`` False the planner gets the scene as
 seen by the front camera: the last observation's point cloud minus the robot
 (by segmentation), minus points inside the gripper's own volume at the
 current and at the target pose (the object in or at the gripper, the table
-under a grasp's fingertips), minus the table around the robot base.  With ``ignore_collision`` True only self-collision is checked.
+under a grasp's fingertips), minus the table around the robot base.  With
+``ignore_collision`` True only self-collision is checked.  A path longer than
+``max_path_steps`` counts as no plan.
 
 Gripper: after the move the gripper is commanded (``gripper_steps`` control
 steps when it changes, the arm holding its last path target), then the arm
@@ -82,6 +84,9 @@ class MotionParams:
     joint_limit_scale: float = 0.9
     """Fraction of the Panda's joint velocity and acceleration limits paths are timed with
     (ManiSkill's planner default 0.9)."""
+    max_path_steps: int = 2000
+    """A path longer than this many control steps (100 s at 20 Hz) is no plan: the screw
+    planner's line through a near-singular region can come back with tens of thousands."""
     gripper_steps: int = 6
     """Control steps to open or close the gripper (as the demo solvers)."""
     settle_steps: int = 10
@@ -109,6 +114,8 @@ class MotionParams:
             raise ValueError(f"joint_limit_scale must be in (0, 1], got {self.joint_limit_scale}")
         if not self.rrt_time > 0:
             raise ValueError(f"rrt_time must be > 0, got {self.rrt_time}")
+        if self.max_path_steps < 1:
+            raise ValueError(f"max_path_steps must be >= 1, got {self.max_path_steps}")
         if self.gripper_steps < 1 or self.settle_steps < 0:
             raise ValueError(f"gripper_steps must be >= 1 and settle_steps >= 0, got "
                              f"{self.gripper_steps}, {self.settle_steps}")
@@ -125,7 +132,8 @@ def _ompl_set_seed():
     libs = sorted((Path(mplib.__file__).resolve().parent.parent / "mplib.libs").glob("libompl*"))
     if not libs:
         return None
-    fn = getattr(ctypes.CDLL(str(libs[0])), "_ZN4ompl3RNG7setSeedEm", None)  # ompl::RNG::setSeed(unsigned long)
+    # ompl::RNG::setSeed(std::uint_fast32_t), unsigned long on x86-64 Linux.
+    fn = getattr(ctypes.CDLL(str(libs[0])), "_ZN4ompl3RNG7setSeedEm", None)
     if fn is not None:
         fn.argtypes, fn.restype = [ctypes.c_ulong], None
     return fn
@@ -169,7 +177,11 @@ class ManiSkillEvalEnv:
     """``interface.EvalEnv`` on one suite task."""
 
     def __init__(self, task: str, image_size: int = 128, motion: MotionParams | None = None,
-                 max_steps: int = 100_000):
+                 max_steps: int = 100_000, rebuild_scene: bool = True):
+        """rebuild_scene: rebuild the PhysX scene on every reset (about 0.25 s).  PhysX keeps
+        contact caches across a reset's teleports, so without it an episode also depends on
+        the episodes the env ran before it (seen with RRTConnect paths: the same seed ends
+        about 1 cm apart)."""
         from hypertasr.sim.base import FRONT_CAMERA
         from hypertasr.sim.make import make_env
 
@@ -178,6 +190,7 @@ class ManiSkillEvalEnv:
         self.env = make_env(task, render=True, image_size=image_size, max_steps=max_steps)
         self.u = self.env.unwrapped
         self._camera_name = FRONT_CAMERA
+        self._render_obs_mode = self.u._obs_mode
         # Stepping must not render: with obs_mode 'rgbd' every env.step renders the camera
         # (about 0.2 s at 128 px on the CPU renderer); observe() renders on demand instead,
         # through the same get_obs path the keypose stage renders its samples with.
@@ -192,6 +205,8 @@ class ManiSkillEvalEnv:
         self._cloud_step = -1
         self._solver = None
         self._robot_ids: np.ndarray | None = None
+        self._rebuild = rebuild_scene
+        self._built = False
         self.last_move: MoveResult | None = None
 
     # ------------------------------------------------------------ protocol
@@ -203,7 +218,10 @@ class ManiSkillEvalEnv:
         t = time.perf_counter()
         seed_planners(seed)
         options = {} if variation is None else {"variation": int(variation)}
+        if self._rebuild and self._built:
+            options["reconfigure"] = True
         self.env.reset(seed=int(seed), options=options)
+        self._built = True
         robot = self.u.agent.robot
         # A fresh planner per episode: no collision cloud or planner state carries over.
         self._solver = PandaArmMotionPlanningSolver(
@@ -214,7 +232,7 @@ class ManiSkillEvalEnv:
         self._gripper_open = True
         self._arm_target = self._qpos()[:7].copy()
         self._cloud, self._cloud_step = None, -1
-        if self._robot_ids is None:
+        if self._robot_ids is None or self._rebuild:
             names = {link.name for link in robot.links}
             self._robot_ids = np.array(
                 sorted(k for k, v in self.u.segmentation_id_map.items() if getattr(v, "name", None) in names)
@@ -225,7 +243,7 @@ class ManiSkillEvalEnv:
     def observe(self) -> Observation:
         t = time.perf_counter()
         u = self.u
-        u._obs_mode = "rgbd"
+        u._obs_mode = self._render_obs_mode
         try:
             obs = u.get_obs()
         finally:
@@ -358,17 +376,18 @@ class ManiSkillEvalEnv:
             if self.motion.planner in ("screw_then_rrt", "screw"):
                 res = self._guard(lambda: planner.plan_screw(goal, qpos.copy(), time_step=dt,
                                                              use_point_cloud=use_pc))
-                if res["status"] == "Success":
+                status = self._status(res)
+                if status == "Success":
                     return res, "screw", "", ""
-                status = res["status"]
             if self.motion.planner in ("screw_then_rrt", "rrt_connect"):
                 world.set_use_point_cloud(use_pc)
                 res = self._guard(lambda: planner.plan_qpos_to_pose(
                     goal, qpos.copy(), time_step=dt, use_point_cloud=use_pc, planning_time=self.motion.rrt_time,
                     wrt_world=True))
-                if res["status"] == "Success":
+                rrt_status = self._status(res)
+                if rrt_status == "Success":
                     return res, "rrt_connect", "", status
-                status = f"{status}; {res['status']}" if status else res["status"]
+                status = f"{status}; {rrt_status}" if status else rrt_status
             # Tell an unreachable pose (no collision-free IK even without the scene) from a
             # reachable one the planners could not get to.
             world.set_use_point_cloud(False)
@@ -376,6 +395,11 @@ class ManiSkillEvalEnv:
             world.set_use_point_cloud(use_pc)
         reason = NO_PLAN if ik_status == "Success" else UNREACHABLE
         return None, self.motion.planner, reason, f"{status}; IK without scene: {ik_status}"
+
+    def _status(self, res: dict) -> str:
+        if res["status"] == "Success" and len(res["position"]) > self.motion.max_path_steps:
+            return f"path of {len(res['position'])} steps (max_path_steps {self.motion.max_path_steps})"
+        return res["status"]
 
     @staticmethod
     def _guard(fn) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from hypertasr.eval.executor import EpisodeResult, run_episode
-from hypertasr.eval.interface import EvalEnv, Keypose, Observation
+from hypertasr.eval.interface import SIM_ERROR, EvalEnv, Keypose, Observation
 from hypertasr.io import read_json
 
 log = logging.getLogger(__name__)
@@ -72,7 +72,12 @@ def run_oracle_episodes(env: EvalEnv, demos: list[dict], max_keyposes: int = 25)
     """Run the oracle of each demo (as returned by ``load_demo_keyposes``) in ``env``."""
     results = []
     for d in demos:
-        res = run_episode(env, OraclePolicy(d["keyposes"]), d["seed"], max_keyposes, variation=d["variation"])
+        # The demo's own reset: forcing its variation would draw the rest of the scene (the
+        # distractors) from a different RNG stream than the demo's reset(seed) did.
+        res = run_episode(env, OraclePolicy(d["keyposes"]), d["seed"], max_keyposes)
+        if res.failure_reason != SIM_ERROR and res.variation != d["variation"]:
+            raise ValueError(f"seed {d['seed']} reset to variation {res.variation}, but its demo has "
+                             f"variation {d['variation']}: the env does not reproduce the demo's scene")
         log.info("oracle seed %d: success=%s keyposes=%d/%d %s", d["seed"], res.success, res.keyposes_used,
                  len(d["keyposes"]), res.failure_reason)
         results.append(res)

@@ -101,12 +101,15 @@ class SuiteTask:
         options = options or {}
         n = len(self.variations())
         forced = options.get("variation")
+        # Always draw, so a forced variation leaves the rest of the scene (distractors) as the
+        # seed alone would make it.
+        drawn = int(rng.randint(0, n))
         if forced is not None:
             if not 0 <= int(forced) < n:
                 raise ValueError(f"variation {forced} out of range for {self.SUITE_NAME} ({n} variations)")
             self.variation_index = int(forced)
         else:
-            self.variation_index = int(rng.randint(0, n))
+            self.variation_index = drawn
         variation = self.variations()[self.variation_index]
         self._apply_variation(variation)
         self._place_distractors(rng)
