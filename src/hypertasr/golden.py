@@ -16,7 +16,12 @@ from pathlib import Path
 import yaml
 
 # Outputs that hold wall-clock measurements: not compared (their bytes change run to run).
-TIMING_PREFIXES = ("runs/timing/",)
+TIMING_PREFIXES = (
+    "runs/timing/",
+    # the report's compute-cost table (paper Table 8) shows seconds per 1k steps from runs/timing/;
+    # the report page itself leaves them out so that its bytes stay comparable
+    "reports/tables/compute",
+)
 
 
 def stage_hashes(lock_path: str | Path) -> dict[str, dict[str, str]]:

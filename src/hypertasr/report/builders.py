@@ -1,0 +1,248 @@
+"""The paper's tables, built from :class:`~hypertasr.report.results.Results` (paper numbering).
+
+Which rows a table holds follows from the variants' spec fields (paradigm, awareness,
+condition, generated parameters, distillation), never from their names.  Success is shown in
+percent, mean ± std over the replicates: eval seeds, pooled over train seeds (sample std,
+ddof=1; 0 with a single replicate).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from scipy.stats import rankdata
+
+from hypertasr.models.variants import VariantSpec, get_variant
+from hypertasr.report.format import Cell, bold_best, params_m, pct
+from hypertasr.report.paper import paper_avg, paper_numbers, paper_std
+from hypertasr.report.results import Results
+from hypertasr.report.tables import Table
+
+PARADIGM_TITLES = {"voxel": "Voxel paradigm (GNFactor)", "pointcloud": "Point-cloud paradigm (3D Diffuser Actor)"}
+PARADIGMS = ("voxel", "pointcloud")
+
+
+def std(x: np.ndarray) -> float:
+    return float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+
+
+def is_main_hypertasr(s: VariantSpec) -> bool:
+    """HyperTASR as the paper proposes it: hypernet on (tau, psi), generates theta only, no distillation."""
+    return (s.awareness == "hypernet" and set(s.condition) == {"tau", "psi"} and not s.generate_decoder
+            and not s.distillation)
+
+
+def ablation_order(s: VariantSpec) -> int:
+    """Baseline first, the proposed HyperTASR last, ablations between (the paper's row order)."""
+    if s.awareness == "none":
+        return 0
+    if is_main_hypertasr(s):
+        return 3
+    return 1 if s.awareness == "cross_attention" else 2
+
+
+def _paradigm_variants(r: Results, paradigm: str) -> list[str]:
+    vs = [v for v in r.variants if get_variant(v).paradigm == paradigm and r.has_eval(v)]
+    return sorted(vs, key=lambda v: (ablation_order(get_variant(v)), r.variants.index(v)))
+
+
+def main_variants(r: Results) -> list[str]:
+    """Table 1 rows: the baselines, then each with HyperTASR."""
+    base = [v for v in r.variants if get_variant(v).awareness == "none" and r.has_eval(v)]
+    ours = [v for v in r.variants if is_main_hypertasr(get_variant(v)) and r.has_eval(v)]
+    key = {p: i for i, p in enumerate(PARADIGMS)}
+    return (sorted(base, key=lambda v: key[get_variant(v).paradigm])
+            + sorted(ours, key=lambda v: key[get_variant(v).paradigm]))
+
+
+def _task_cell(r: Results, v: str, t: str) -> Cell:
+    x = r.task_samples(v, t)
+    return Cell(pct(float(x.mean())), pct(std(x)))
+
+
+def _avg_cell(r: Results, v: str) -> Cell:
+    x = r.avg_samples(v)
+    return Cell(pct(float(x.mean())), pct(std(x)))
+
+
+def _oracle_task_cell(r: Results, t: str) -> Cell:
+    x = np.array(r.oracle.tasks[t].success_per_seed)
+    return Cell(pct(float(x.mean())), pct(std(x)))
+
+
+def _oracle_avg_cell(r: Results) -> Cell:
+    x = np.mean([r.oracle.tasks[t].success_per_seed for t in r.tasks], axis=0)
+    return Cell(pct(float(x.mean())), pct(std(x)))
+
+
+def _bold_columns(rows: list[list[object]], cols: Sequence[int], higher: bool = True) -> None:
+    for c in cols:
+        cells = bold_best([row[c] for row in rows], higher)
+        for row, cell in zip(rows, cells, strict=True):
+            row[c] = cell
+
+
+def _paper_cell(table: str, v: str, digits: int = 1) -> Cell:
+    return Cell(paper_avg(table, v), digits=digits)
+
+
+def average_ranks(r: Results, variants: Sequence[str]) -> dict[str, float]:
+    """Mean over tasks of each variant's rank by mean success (1 = best; ties share the mean rank)."""
+    ranks = np.array([rankdata([-r.task_samples(v, t).mean() for v in variants]) for t in r.tasks])
+    return {v: float(ranks[:, i].mean()) for i, v in enumerate(variants)}
+
+
+def table1(r: Results) -> Table:
+    vs = main_variants(r)
+    ranks = average_ranks(r, vs)
+    rows = [[v, _avg_cell(r, v), Cell(ranks[v]), *(_task_cell(r, v, t) for t in r.tasks),
+             _paper_cell("table1", v)] for v in vs]
+    _bold_columns(rows, range(1, 3 + len(r.tasks)))
+    _bold_columns(rows, [2], higher=False)
+    groups = [("", tuple(map(tuple, rows)))]
+    if r.oracle is not None:
+        groups.append(("Reference: ground-truth keyposes through the same executor", (
+            ("oracle", _oracle_avg_cell(r), "–", *(_oracle_task_cell(r, t) for t in r.tasks), "–"),)))
+    return Table("table1_success", "Table 1 analogue: success rate (%) per task, mean ± std over eval seeds",
+                 ("Variant", "Avg. success ↑", "Avg. rank ↓", *r.tasks, "RLBench avg. (paper)"), tuple(groups),
+                 label="tab:ours_main",
+                 note=_replicates(r) + " Last column: the paper's Table 1 on RLBench, a different benchmark "
+                 "(reference only). The oracle is not ranked.")
+
+
+def table3(r: Results) -> Table:
+    groups = []
+    for p in ("pointcloud", "voxel"):
+        vs = _paradigm_variants(r, p)
+        if not vs:
+            continue
+        rows = [[v, get_variant(v).paper_row, _avg_cell(r, v),
+                 Cell(paper_avg("table3", v), paper_std("table3", v), digits=2)] for v in vs]
+        _bold_columns(rows, [2])
+        groups.append((PARADIGM_TITLES[p], tuple(map(tuple, rows))))
+    return Table("table3_ablation", "Table 3 analogue: ablation summary, average success rate (%)",
+                 ("Variant", "Paper row", "Ours", "RLBench (paper)"), tuple(groups), label="tab:ours_ablation",
+                 note=_replicates(r) + " RLBench column: the paper's Table 3 (a different benchmark).")
+
+
+def table_ablation_tasks(r: Results, paradigm: str) -> Table:
+    num, paper_table = ("9", "table9") if paradigm == "voxel" else ("10", "table10")
+    vs = _paradigm_variants(r, paradigm)
+    rows = [[v, _avg_cell(r, v), *(_task_cell(r, v, t) for t in r.tasks), _paper_cell(paper_table, v)]
+            for v in vs]
+    _bold_columns(rows, range(1, 2 + len(r.tasks)))
+    return Table(f"table{num}_ablation_{paradigm}",
+                 f"Table {num} analogue: per-task ablations, {PARADIGM_TITLES[paradigm]}, success rate (%)",
+                 ("Variant", "Avg. success", *r.tasks, "RLBench avg. (paper)"), (("", tuple(map(tuple, rows))),),
+                 label=f"tab:ours_ablation_{paradigm}", note=_replicates(r))
+
+
+def table11(r: Results) -> Table:
+    groups = []
+    for p in PARADIGMS:
+        vs = _paradigm_variants(r, p)
+        if not vs:
+            continue
+        rows = []
+        for v in vs:
+            cells = [Cell(float(r.task_lengths(v, t).mean()), std(r.task_lengths(v, t))) for t in r.tasks]
+            a = r.avg_lengths(v)
+            rows.append([v, Cell(float(a.mean()), std(a)), *cells, _paper_cell("table11", v)])
+        _bold_columns(rows, range(1, 2 + len(r.tasks)), higher=False)
+        groups.append((PARADIGM_TITLES[p], tuple(map(tuple, rows))))
+    if r.oracle is not None:
+        o = [Cell(r.oracle.tasks[t].length_mean) for t in r.tasks]
+        groups.append(("Reference", (("oracle", Cell(float(np.mean([c.value for c in o]))), *o, "–"),)))
+    return Table("table11_length", "Table 11 analogue: episode length (keyposes used, all episodes), mean ± std",
+                 ("Variant", "Avg. length ↓", *r.tasks, "RLBench avg. (paper)"), tuple(groups),
+                 label="tab:ours_length",
+                 note="Failed episodes count with the keyposes they used (up to the keypose limit). " + _replicates(r))
+
+
+def table8(r: Results) -> Table:
+    """Compute cost.  The seconds come from runs/timing (wall clock): these bytes are machine-dependent."""
+    rows = []
+    for v in r.variants:
+        tr = [r.train[v, s] for s in r.train_seeds]
+        secs = np.array([r.timing[v, s] for s in r.train_seeds])
+        paper = paper_numbers()["tables"]["table8"]["rows"].get(v, {})
+        rows.append((v, get_variant(v).paradigm, params_m(tr[0].parameters), params_m(tr[0].trainable_parameters),
+                     Cell(float(secs.mean()), digits=1),
+                     f"{paper['parameters_m']:.2f}M" if paper else "–",
+                     Cell(paper.get("s_per_1k_steps")) if paper else "–"))
+    return Table("table8_compute", "Table 8 analogue: computation cost", (
+        "Variant", "Paradigm", "Parameters", "Trainable", "s / 1k steps (this CPU)", "Params (paper)",
+        "s / 1k steps (paper, GPU)"), (("", tuple(rows)),), label="tab:ours_compute",
+        note="Seconds per 1k training steps are wall-clock measurements on the machine that ran the "
+        "pipeline (runs/timing/), 1 thread; they change from machine to machine. Parameters include "
+        "the frozen backbone.")
+
+
+def table_hyper(hyper: Mapping[str, Mapping[str, str]], paradigm: str) -> Table:
+    """Tables 6 (voxel) and 7 (pointcloud): the params actually used beside the paper's."""
+    num, paper_table = ("6", "table6") if paradigm == "voxel" else ("7", "table7")
+    paper = paper_numbers()["tables"][paper_table]["rows"]
+    ours = hyper[paradigm]
+    rows = tuple((k, str(ours[k]), str(paper.get(k, "–"))) for k in ours)
+    return Table(f"table{num}_hyper_{paradigm}", f"Table {num} analogue: hyperparameters, {PARADIGM_TITLES[paradigm]}",
+                 ("Hyperparameter", "Ours (params.yaml)", "Paper"), (("", rows),), label=f"tab:ours_hyper_{paradigm}")
+
+
+def table_variants(r: Results) -> Table:
+    rows = []
+    for v in r.variants:
+        s = get_variant(v)
+        rows.append((v, s.paradigm, s.awareness, "+".join(s.condition) or "–",
+                     "θ, ω" if s.generate_decoder else ("θ" if s.awareness == "hypernet" else "–"),
+                     "yes" if s.distillation else "no", s.paper_row))
+    return Table("variants", "Variants (one registry: src/hypertasr/models/variants.py)",
+                 ("Variant", "Paradigm", "Task awareness", "Condition", "Generated", "Distillation", "Paper row"),
+                 (("", tuple(rows)),), label="tab:ours_variants")
+
+
+def table_failures(r: Results) -> Table:
+    reasons = sorted({k for ev in r.evals.values() for t in ev.tasks.values() for k in t.failures}
+                     | ({k for t in r.oracle.tasks.values() for k in t.failures} if r.oracle else set()))
+    rows = []
+    for v in [*r.variants, *(["oracle"] if r.oracle else [])]:
+        evs = [r.oracle] if v == "oracle" else [r.evals[v, s] for s in r.train_seeds if (v, s) in r.evals]
+        if not evs:
+            continue
+        total = sum(t.episodes for ev in evs for t in ev.tasks.values())
+        counts = [sum(t.failures.get(k, 0) for ev in evs for t in ev.tasks.values()) for k in reasons]
+        rows.append((v, str(total), *(str(c) for c in counts)))
+    return Table("failures", "Failure reasons (episodes, summed over tasks and seeds)",
+                 ("Variant", "Episodes", *reasons), (("", tuple(rows)),), label="tab:ours_failures")
+
+
+def _replicates(r: Results) -> str:
+    ev = next(iter(r.evals.values()))
+    n = len(ev.eval_seeds) * len(r.train_seeds)
+    return (f"± is the std over {n} replicates ({len(ev.eval_seeds)} eval seeds × {len(r.train_seeds)} train "
+            f"seed{'s' if len(r.train_seeds) > 1 else ''}), {ev.episodes_per_task} episodes per task and seed.")
+
+
+def table_claims(verdicts) -> Table:
+    rows = []
+    for v in verdicts:
+        c = v.claim
+        unit = 100.0 if c.metric == "success" else 1.0
+        u = " pts" if c.metric == "success" else " kp"
+        rows.append((c.id, c.text, f"{c.treatment} vs {c.control}", f"{_signed(unit * v.diff)}{u}",
+                     f"[{_signed(unit * v.ci[0])}, {_signed(unit * v.ci[1])}]" if v.ci[0] == v.ci[0] else "–",
+                     "–" if v.hedges_g != v.hedges_g else _signed(v.hedges_g, 2),
+                     "–" if v.p != v.p else f"{v.p:.3f}", f"{v.n_treatment}/{v.n_control}", v.verdict,
+                     "–" if v.paper_diff is None else _signed(v.paper_diff)))
+    return Table("claims", "The paper's claims checked against our results",
+                 ("#", "Claim", "Comparison", "Δ (ours)", "CI", "Hedges g", "p", "n", "Verdict",
+                  "Δ RLBench (paper)"), (("", tuple(rows)),), label="tab:ours_claims",
+                 note="Δ = treatment − control (success in points, length in keyposes). p: the one-sided "
+                 "Welch test for the claimed direction (TOST for claim 6). Δ RLBench: the same difference in "
+                 "the paper's numbers (a different benchmark).")
+
+
+def _signed(x: float, digits: int = 1) -> str:
+    """'+1.5', '-0.3'; never '-0.0' (a rounding artefact would change bytes without meaning)."""
+    text = f"{x:+.{digits}f}"
+    return "+" + text[1:] if float(text) == 0 else text

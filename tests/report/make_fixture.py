@@ -1,0 +1,145 @@
+"""Writes tests/report/fixtures/root: hand-written results in the upstream schemas.
+
+Every number below is chosen by hand (success per eval seed, lengths, losses); images are
+small synthetic drawings.  Rerun after a schema change: ``python tests/report/make_fixture.py``.
+The numbers are set so that claim 1 is supported, claim 3v is not supported (tau-only is
+clearly better here) and claim 2 is inconclusive.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).parent / "fixtures" / "root"
+TASKS = ("pick_cube", "stack_cube")
+EVAL_SEEDS = (0, 1, 2, 3, 4)
+EPISODES = 5
+MAX_KEYPOSES = 6
+# success rate per eval seed, per task (5 episodes per seed: multiples of 0.2)
+SUCCESS = {
+    "gnfactor": {"pick_cube": [0.2, 0.4, 0.2, 0.2, 0.4], "stack_cube": [0.0, 0.2, 0.0, 0.0, 0.2]},
+    "gnfactor_hypertasr": {"pick_cube": [0.6, 0.8, 0.6, 0.8, 0.6], "stack_cube": [0.4, 0.4, 0.2, 0.4, 0.4]},
+    "gnfactor_hypertasr_tau": {"pick_cube": [1.0, 0.8, 1.0, 1.0, 0.8], "stack_cube": [0.6, 0.8, 0.6, 0.8, 0.8]},
+    "3dda": {"pick_cube": [0.8, 0.6, 1.0, 0.8, 0.8], "stack_cube": [0.4, 0.2, 0.6, 0.4, 0.4]},
+    "3dda_transformer": {"pick_cube": [0.8, 0.8, 0.8, 0.8, 0.6], "stack_cube": [0.4, 0.4, 0.4, 0.6, 0.4]},
+    "3dda_hypertasr": {"pick_cube": [0.8, 0.6, 1.0, 1.0, 0.8], "stack_cube": [0.4, 0.4, 0.6, 0.2, 0.4]},
+}
+ORACLE = {"pick_cube": [1.0, 1.0, 1.0, 1.0, 1.0], "stack_cube": [1.0, 0.8, 1.0, 1.0, 0.8]}
+# keyposes a successful episode uses: the baselines take one more
+SUCCESS_LEN = {"gnfactor": 4, "gnfactor_hypertasr": 3, "gnfactor_hypertasr_tau": 3, "3dda": 4,
+               "3dda_transformer": 4, "3dda_hypertasr": 3, "oracle": 3}
+PARAMS = {"gnfactor": (120_500, 110_000), "gnfactor_hypertasr": (180_250, 170_000),
+          "gnfactor_hypertasr_tau": (175_000, 165_000), "3dda": (900_000, 730_000),
+          "3dda_transformer": (950_000, 780_000), "3dda_hypertasr": (1_047_255, 876_407)}
+SECONDS = {"gnfactor": 150.5, "gnfactor_hypertasr": 140.25, "gnfactor_hypertasr_tau": 139.0, "3dda": 190.0,
+           "3dda_transformer": 200.5, "3dda_hypertasr": 204.5}
+
+
+def _episodes(variant: str, rates: dict[str, list[float]]) -> tuple[list[dict], dict]:
+    rows, tasks = [], {}
+    for t in TASKS:
+        lengths, lsucc, fails = [], [], {}
+        for si, s in enumerate(EVAL_SEEDS):
+            n_ok = round(rates[t][si] * EPISODES)
+            for e in range(EPISODES):
+                ok = e < n_ok
+                reason = "" if ok else ("keypose limit" if e % 2 else "planner failure")
+                used = SUCCESS_LEN[variant] + (t == "stack_cube") if ok else (MAX_KEYPOSES if e % 2 else 2)
+                rows.append(dict(variant=variant, train_seed=0 if variant != "oracle" else "", eval_seed=s, task=t,
+                                 episode=e, seed=1000 * s + e, variation=e % 3, instruction=f"{t} {e % 3}",
+                                 success=int(ok), keyposes_used=used, failure_reason=reason, detail=""))
+                lengths.append(used)
+                if ok:
+                    lsucc.append(used)
+                else:
+                    fails[reason] = fails.get(reason, 0) + 1
+        r = np.array(rates[t])
+        tasks[t] = {"success_mean": round(float(r.mean()), 4), "success_std": round(float(r.std()), 4),
+                    "success_per_seed": rates[t], "length_mean": round(float(np.mean(lengths)), 4),
+                    "length_success_mean": round(float(np.mean(lsucc)), 4) if lsucc else None,
+                    "episodes": EPISODES * len(EVAL_SEEDS), "failures": dict(sorted(fails.items()))}
+    return rows, tasks
+
+
+def _write_eval(folder: Path, variant: str, rates: dict[str, list[float]], train_seed) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    rows, tasks = _episodes(variant, rates)
+    with (folder / "episodes.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    succ = float(np.mean([tasks[t]["success_mean"] for t in TASKS]))
+    length = float(np.mean([tasks[t]["length_mean"] for t in TASKS]))
+    _json(folder / "metrics.json", {"variant": variant, "train_seed": train_seed, "profile": "fixture",
+                                    "eval_seeds": list(EVAL_SEEDS), "episodes_per_task": EPISODES,
+                                    "success": round(succ, 4), "length": round(length, 4), "tasks": tasks})
+
+
+def _json(path: Path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def _scene(kp: int, task: str) -> np.ndarray:
+    """A 32x32 table with a red cube (moving with the keypose) and a blue distractor."""
+    img = np.zeros((32, 32, 3), np.uint8)
+    img[:] = (200, 190, 170)
+    img[:12] = (90, 110, 140)
+    x = 6 + 5 * kp
+    img[18:24, x:x + 6] = (210, 40, 40)
+    img[14:19, 24:29] = (40, 60, 200) if task == "pick_cube" else (40, 170, 60)
+    return img
+
+
+def _blob(cx: float, cy: float, width: float) -> np.ndarray:
+    yy, xx = np.mgrid[0:32, 0:32]
+    return np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * width ** 2)).astype(np.float32)
+
+
+def main() -> None:
+    if ROOT.exists():
+        shutil.rmtree(ROOT)
+    runs = ROOT / "runs"
+    for v, rates in SUCCESS.items():
+        paradigm = "voxel" if v.startswith("gnfactor") else "pointcloud"
+        tr = runs / "train" / f"{v}-0"
+        losses = [round(3.0 - 0.4 * i - (0.3 if "hypertasr" in v else 0.0) * i / 4, 4) for i in range(5)]
+        _json(tr / "metrics.json", {"variant": v, "seed": 0, "paradigm": paradigm, "parameters": PARAMS[v][0],
+                                    "trainable_parameters": PARAMS[v][1], "steps": 40, "profile": "fixture",
+                                    "final_losses": {"total": losses[-1]}})
+        live = tr / "live" / "plots" / "metrics" / "train"
+        live.mkdir(parents=True, exist_ok=True)
+        (live / "total.tsv").write_text("step\ttotal\n" + "".join(f"{10 * i}\t{x}\n" for i, x in enumerate(losses)))
+        _json(runs / "timing" / f"{v}-0.json", {"s_per_1k_steps": SECONDS[v], "wall_s": SECONDS[v] / 25})
+        _write_eval(runs / "eval" / f"{v}-0", v, rates, 0)
+    _write_eval(runs / "oracle", "oracle", ORACLE, None)
+    # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
+    roll = runs / "eval" / "3dda_hypertasr-0" / "rollouts"
+    roll.mkdir(parents=True, exist_ok=True)
+    np.savez(roll / "pick_cube_success.npz", frames=np.stack([_scene(k, "pick_cube") for k in range(3)]))
+    np.savez(roll / "pick_cube_failure.npz", frames=np.stack([_scene(0, "pick_cube")] * 2))
+    np.savez(roll / "stack_cube_success.npz", frames=np.stack([_scene(k, "stack_cube") for k in range(4)]))
+    # attention maps: HyperTASR focused on the red cube, baselines spread over the scene
+    for v in ("gnfactor", "gnfactor_hypertasr", "3dda", "3dda_hypertasr"):
+        for t in TASKS:
+            k = 3
+            rgb = np.stack([_scene(i, t) for i in range(k)])
+            focused = "hypertasr" in v
+            sal = np.stack([_blob(9 + 5 * i, 21, 2.5) if focused else 0.5 * _blob(16, 16, 9) + 0.3 * _blob(26, 16, 3)
+                            for i in range(k)])
+            out = runs / "saliency" / v
+            out.mkdir(parents=True, exist_ok=True)
+            np.savez(out / f"{t}.npz", rgb=rgb, saliency=sal, keypose_index=np.arange(k, dtype=np.int64),
+                     instruction=np.array(f"pick up the red cube ({t})"), task=np.array(t))
+    (ROOT / "dataset.md").write_text(
+        "**Dataset composition (fixture).**\n\n| Task | Demos | Samples |\n|---|---|---|\n"
+        "| pick_cube | 2 | 6 |\n| stack_cube | 2 | 8 |\n")
+
+
+if __name__ == "__main__":
+    main()

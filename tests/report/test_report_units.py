@@ -1,0 +1,93 @@
+"""Small hand-computed checks of the formatting, the claim tests and the input validation."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from report_fixture import FIXTURE, fixture_results
+
+from hypertasr.report.claims import Claim, check_claim, check_claims
+from hypertasr.report.format import Cell, bold_best
+from hypertasr.report.results import ResultsError, load_eval
+
+
+def test_cell_formats():
+    c = Cell(81.28, 0.82, bold=True)
+    assert c.markdown() == "**81.3** ±0.8"
+    assert c.latex() == r"\textbf{81.3}$_{\pm 0.8}$"
+    assert c.html() == "<b>81.3</b><sub>±0.8</sub>"
+    assert Cell(None).markdown() == "–" and Cell(float("nan")).latex() == "--"
+
+
+def test_bold_best_ties_and_direction():
+    cells = bold_best([Cell(50.04), Cell(50.0), Cell(20.0)])
+    assert [c.bold for c in cells] == [True, True, False]  # equal as printed
+    assert [c.bold for c in bold_best([Cell(3.0), Cell(2.0)], higher_is_better=False)] == [False, True]
+
+
+def _claim(kind):
+    return Claim("x", "x", "a", "b", kind, paper_table="table3")
+
+
+def test_directional_verdicts():
+    data = {"a": np.array([0.6, 0.7, 0.65, 0.7, 0.6]), "b": np.array([0.2, 0.3, 0.25, 0.3, 0.2])}
+    v = check_claim(_claim("greater"), data.__getitem__, 0.05, 0.05, 0.05)
+    assert v.verdict == "supported" and math.isclose(v.diff, 0.4)
+    # hand check: se = sqrt(2 * var/5), var = 0.0025 -> t = 0.4 / 0.0316 = 12.6
+    assert v.p < 1e-4
+    assert check_claim(_claim("less"), data.__getitem__, 0.05, 0.05, 0.05).verdict == "not supported"
+    noisy = {"a": np.array([0.1, 0.9, 0.5, 0.2, 0.8]), "b": np.array([0.5, 0.4, 0.6, 0.3, 0.6])}
+    assert check_claim(_claim("greater"), noisy.__getitem__, 0.05, 0.05, 0.05).verdict == "inconclusive"
+    one = {"a": np.array([0.5]), "b": np.array([0.1])}
+    assert check_claim(_claim("greater"), one.__getitem__, 0.05, 0.05, 0.05).verdict == "inconclusive"
+
+
+def test_equivalence_verdicts():
+    same = {"a": np.array([0.50, 0.51, 0.49, 0.50, 0.50]), "b": np.array([0.50, 0.49, 0.51, 0.50, 0.50])}
+    assert check_claim(_claim("equivalent"), same.__getitem__, 0.05, 0.05, 0.05).verdict == "supported"
+    apart = {"a": np.array([0.80, 0.81, 0.79, 0.80, 0.80]), "b": np.array([0.50, 0.49, 0.51, 0.50, 0.50])}
+    assert check_claim(_claim("equivalent"), apart.__getitem__, 0.05, 0.05, 0.05).verdict == "not supported"
+
+
+def test_fixture_has_each_verdict():
+    verdicts = {v.claim.id: v.verdict for v in check_claims(fixture_results(), 0.05, 0.05, 0.05)}
+    assert verdicts["1"] == "supported"
+    assert verdicts["3v"] == "not supported"
+    assert verdicts["2"] == "inconclusive"
+
+
+def test_unit_of_replication_is_eval_seed_averaged_over_tasks():
+    r = fixture_results()
+    np.testing.assert_allclose(r.avg_samples("gnfactor"), [0.1, 0.3, 0.1, 0.1, 0.3])
+
+
+def test_bad_eval_file_names_file_and_key(tmp_path):
+    data = json.loads((FIXTURE / "runs" / "eval" / "3dda-0" / "metrics.json").read_text())
+    del data["tasks"]["stack_cube"]["success_per_seed"]
+    p = tmp_path / "metrics.json"
+    p.write_text(json.dumps(data))
+    with pytest.raises(ResultsError, match=r"metrics.json: key 'success_per_seed' missing"):
+        load_eval(p, ("pick_cube", "stack_cube"))
+    data["tasks"]["stack_cube"]["success_per_seed"] = [1.5, 0, 0, 0, 0]
+    p.write_text(json.dumps(data))
+    with pytest.raises(ResultsError, match="rates in"):
+        load_eval(p, ("pick_cube", "stack_cube"))
+    with pytest.raises(ResultsError, match="missing"):
+        load_eval(tmp_path / "nope.json", ("pick_cube",))
+
+
+def test_report_params_errors_name_the_key(tmp_path):
+    import yaml
+
+    from hypertasr.config import ParamsError, load_params
+
+    base = yaml.safe_load(open("params.yaml"))
+    for key, value, msg in (("saliency_tasks", ["nope"], "report.saliency_tasks[0]"),
+                            ("rollout_variant", "nope", "report.rollout_variant"),
+                            ("alpha", 0.9, "report.alpha"), ("saliency_seed", 7, "report.saliency_seed")):
+        bad = {**base, "report": {**base["report"], key: value}}
+        path = tmp_path / "p.yaml"
+        path.write_text(yaml.safe_dump(bad))
+        with pytest.raises(ParamsError, match=msg.replace("[", r"\[").replace("]", r"\]")):
+            load_params(path)
