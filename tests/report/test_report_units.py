@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,7 +83,7 @@ def test_report_params_errors_name_the_key(tmp_path):
 
     from hypertasr.config import ParamsError, load_params
 
-    base = yaml.safe_load(open("params.yaml"))
+    base = yaml.safe_load((Path(__file__).parents[2] / "params.yaml").read_text())
     for key, value, msg in (("saliency_tasks", ["nope"], "report.saliency_tasks[0]"),
                             ("rollout_variant", "nope", "report.rollout_variant"),
                             ("alpha", 0.9, "report.alpha"), ("saliency_seed", 7, "report.saliency_seed")):
