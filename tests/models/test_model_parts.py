@@ -36,6 +36,41 @@ def test_ddim_with_the_true_noise_recovers_the_sample():
     assert torch.allclose(sched.ddim_step(xt, noise, 60, -1), x0, atol=1e-5)
 
 
+def test_ddim_from_the_true_sample_matches_the_noise_step():
+    sched = NoiseSchedule("scaled_linear", 100)
+    x0 = torch.rand(4, 9) * 2 - 1
+    noise = torch.randn(4, 9)
+    xt = sched.add_noise(x0, noise, torch.full((4,), 60))
+    assert torch.allclose(sched.ddim_step_from_sample(xt, x0, 60, 30), sched.ddim_step(xt, noise, 60, 30),
+                          atol=1e-5)
+    assert torch.allclose(sched.ddim_step_from_sample(xt, x0, 60, -1), x0, atol=1e-6)
+
+
+@pytest.mark.parametrize("prediction", ["epsilon", "sample"])
+def test_pointcloud_prediction_types_train_and_sample(prediction, tiny_cfg, tiny_backbone, tiny_batch):
+    import dataclasses
+
+    cfg = dataclasses.replace(tiny_cfg, diffusion_prediction=prediction)
+    torch.manual_seed(0)
+    policy = build_policy(get_variant("3dda"), cfg, backbone=tiny_backbone)
+    losses = policy.compute_loss(tiny_batch)
+    assert torch.isfinite(losses["total"])
+    losses["total"].backward()
+    out = policy.predict(tiny_batch)
+    assert out["position"].shape == (2, 3) and out["quat"].shape == (2, 4)
+    lo, hi = torch.tensor(cfg.scene_bounds[:3]), torch.tensor(cfg.scene_bounds[3:])
+    assert ((out["position"] >= lo) & (out["position"] <= hi)).all()
+
+
+def test_unknown_prediction_type_names_the_field(tiny_cfg):
+    import dataclasses
+
+    from hypertasr.models.config import ModelConfigError
+
+    with pytest.raises(ModelConfigError, match="diffusion_prediction"):
+        dataclasses.replace(tiny_cfg, diffusion_prediction="v")
+
+
 def test_renderer_rays_cross_the_box_through_the_surface(tiny_cfg, tiny_batch):
     r = VolumeRenderer(4, 3, tiny_cfg.scene_bounds, n_rays=32, n_samples=4)
     torch.manual_seed(0)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 __all__ = ["ModelConfig", "ModelConfigError"]
 
 SCHEDULES = ("scaled_linear", "cosine")
+PREDICTIONS = ("epsilon", "sample")
 
 
 class ModelConfigError(ValueError):
@@ -79,6 +80,9 @@ class ModelConfig:
     """Noise schedule of the position (3DDA: scaled_linear)."""
     rotation_schedule: str = "cosine"
     """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
+    diffusion_prediction: str = "epsilon"
+    """What the denoiser outputs and the L1 losses compare: "epsilon" (the noise, as 3DDA)
+    or "sample" (the clean action x0, diffusers' prediction_type="sample")."""
 
     # --- HyperTASR --------------------------------------------------------------
     voxel_adapter_width: int = 16
@@ -140,4 +144,6 @@ class ModelConfig:
               "must be <= diffusion_timesteps")
         check(self.position_schedule in SCHEDULES, "position_schedule", f"must be one of {SCHEDULES}")
         check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
+        check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
+              f"must be one of {PREDICTIONS}")
         check(self.hypernet_rank <= 32, "hypernet_rank", "must be <= 32")

@@ -51,13 +51,19 @@ class NoiseSchedule(nn.Module):
         return a.sqrt() * x0 + (1 - a).sqrt() * noise
 
     def ddim_step(self, x: Tensor, eps: Tensor, t: int, t_prev: int) -> Tensor:
-        """One deterministic DDIM step from t to t_prev (t_prev < 0: to the data).
-        The predicted sample is clipped to [-1, 1], the range of both the
-        normalised position and the 6D rotation entries."""
+        """One deterministic DDIM step from t to t_prev (t_prev < 0: to the data),
+        given the predicted noise."""
+        a = self.abar[t]
+        return self.ddim_step_from_sample(x, (x - (1 - a).sqrt() * eps) / a.sqrt(), t, t_prev)
+
+    def ddim_step_from_sample(self, x: Tensor, x0: Tensor, t: int, t_prev: int) -> Tensor:
+        """The same step given the predicted clean sample x0.  x0 is clipped to
+        [-1, 1], the range of both the normalised position and the 6D rotation
+        entries, and the noise is recomputed to be consistent with it."""
         a = self.abar[t]
         a_prev = self.abar[t_prev] if t_prev >= 0 else torch.ones_like(a)
-        x0 = ((x - (1 - a).sqrt() * eps) / a.sqrt()).clamp(-1.0, 1.0)
-        eps = (x - a.sqrt() * x0) / (1 - a).sqrt()  # consistent with the clipped x0
+        x0 = x0.clamp(-1.0, 1.0)
+        eps = (x - a.sqrt() * x0) / (1 - a).sqrt()
         return a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
 
 

@@ -11,8 +11,9 @@
            the scene bounds), 6D rotation], conditioned on the timestep and
            current gripper pose, attending to the scene (relative positions,
            the query sits at the noisy position) and the language
-        -> noise prediction (epsilon) for position and rotation, L1 losses
-           weighted 30:20 (paper Table 7); gripper open and ignore-collision
+        -> noise prediction (epsilon, as 3DDA) or clean-action prediction
+           ("sample", ModelConfig.diffusion_prediction) for position and
+           rotation, L1 losses weighted 30:20 (paper Table 7); gripper open and ignore-collision
            from a separate head (a learned query at the gripper), BCE.
 
 ``predict`` runs ``cfg.sampling_steps`` deterministic DDIM steps from noise
@@ -150,12 +151,13 @@ class PointCloudPolicy(Policy):
         noise = torch.randn_like(x0)
         xt = torch.cat([self.pos_noise.add_noise(x0[:, :3], noise[:, :3], t),
                         self.rot_noise.add_noise(x0[:, 3:], noise[:, 3:], t)], dim=-1)
-        eps = self._denoise(xt, t, c)
+        out = self._denoise(xt, t, c)
+        target = x0 if cfg.diffusion_prediction == "sample" else noise
         state = self._state_logits(c)
         target_state = torch.cat([batch["target_open"], batch["target_ignore_collision"]], dim=-1)
         losses = {
-            "position": F.l1_loss(eps[:, :3], noise[:, :3]),
-            "rotation": F.l1_loss(eps[:, 3:], noise[:, 3:]),
+            "position": F.l1_loss(out[:, :3], target[:, :3]),
+            "rotation": F.l1_loss(out[:, 3:], target[:, 3:]),
             "open": F.binary_cross_entropy_with_logits(state[:, 0], target_state[:, 0]),
             "collision": F.binary_cross_entropy_with_logits(state[:, 1], target_state[:, 1]),
         }
@@ -173,9 +175,10 @@ class PointCloudPolicy(Policy):
         x = torch.randn(b, ACTION_DIM, device=c["ctx"].device)
         ts = ddim_timesteps(cfg.diffusion_timesteps, cfg.sampling_steps)
         for t, t_prev in zip(ts, ts[1:] + [-1], strict=True):
-            eps = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
-            x = torch.cat([self.pos_noise.ddim_step(x[:, :3], eps[:, :3], t, t_prev),
-                           self.rot_noise.ddim_step(x[:, 3:], eps[:, 3:], t, t_prev)], dim=-1)
+            out = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
+            step = "ddim_step_from_sample" if cfg.diffusion_prediction == "sample" else "ddim_step"
+            x = torch.cat([getattr(self.pos_noise, step)(x[:, :3], out[:, :3], t, t_prev),
+                           getattr(self.rot_noise, step)(x[:, 3:], out[:, 3:], t, t_prev)], dim=-1)
         state = self._state_logits(c)
         lo, hi = bounds_tensor(cfg.scene_bounds, x)
         return {
