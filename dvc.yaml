@@ -152,3 +152,70 @@ stages:
     outs:
       - runs/train/${item.variant}-${item.seed}
       - runs/timing/${item.variant}-${item.seed}.json
+  oracle:
+    # The executor's own score: every demo's ground-truth keyposes replayed on its seed
+    # (keypose budget max(eval.max_keyposes, the demo's keyposes)); >= 95% per task.
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
+      PYTHONHASHSEED=0 python stages/oracle.py
+    deps:
+      - stages/oracle.py
+      - data/demos
+      - data/keyposes
+      - src/hypertasr/eval
+      - src/hypertasr/pipeline/eval.py
+      - src/hypertasr/sim
+      - src/hypertasr/geometry.py
+      - src/hypertasr/config.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/io.py
+    params:
+      - profile
+      - tasks
+      - eval.max_keyposes
+      - eval.workers
+      - keyposes.image_size
+    outs:
+      - runs/oracle
+      - runs/timing/oracle.csv
+  eval:
+    matrix:
+      variant: ${train_runs.variants}
+      seed: ${train_runs.seeds}
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
+      PYTHONHASHSEED=0 python stages/eval.py --variant ${item.variant} --seed ${item.seed}
+    deps:
+      - stages/eval.py
+      - runs/train/${item.variant}-${item.seed}
+      - data/language
+      - data/encoders/backbone
+      - data/encoders/progress_encoder
+      - src/hypertasr/eval
+      - src/hypertasr/pipeline/eval.py
+      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/models
+      - src/hypertasr/train
+      - src/hypertasr/encoders
+      - src/hypertasr/sim
+      - src/hypertasr/geometry.py
+      - src/hypertasr/config.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/io.py
+    params:
+      - profile
+      - tasks
+      - eval
+      - scene_bounds
+      - model
+      - keyposes.image_size
+      - progress_encoder.latent_dim
+      - demos.seed_start
+    outs:
+      # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
+      - runs/eval/${item.variant}-${item.seed}
+      - runs/timing/eval/${item.variant}-${item.seed}.csv

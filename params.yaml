@@ -143,3 +143,13 @@ train_runs:
   seeds:
   - 0
 train_augment_shift: 0.05
+eval:
+  seeds:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  episodes_per_task: 3
+  max_keyposes: 25
+  workers: 2

@@ -28,3 +28,5 @@ variants:               # the paper trains 3DDA for 600k iterations (GNFactor: 2
   3dda_hypertasr: {steps: 600000}
   3dda_hypertasr_tau: {steps: 600000}
   3dda_hypertasr_theta_omega: {steps: 600000}
+eval:                   # the paper: 5 seeds x 25 episodes per task, at most 25 keyposes
+  episodes_per_task: 25

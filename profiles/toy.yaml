@@ -32,3 +32,8 @@ train:
   warmup: 1
   checkpoint_every: 2
   log_every: 2
+eval:                   # 2 seeds x 10 tasks x 1 episode of at most 3 keyposes per trained run
+  seeds: [0, 1]
+  episodes_per_task: 1
+  max_keyposes: 3
+  workers: 2

@@ -107,6 +107,36 @@ class TrainRuns:
             _check(0 <= s < 1000, f"{key}.seeds[{i}]", f"must be in [0, 1000), got {s}")
 
 
+EPISODE_SEED_LIMIT = 1_000_000
+"""Every eval episode seed is below this (``hypertasr.eval.seeds``); demo seeds start at or above it."""
+
+
+@dataclass(frozen=True)
+class EvalParams:
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    """Eval seeds; per-task success is reported as mean and std over them (the paper uses 5)."""
+    episodes_per_task: int = 25
+    """Episodes per task and eval seed (the paper uses 25)."""
+    max_keyposes: int = 25
+    """Keyposes an episode may use before it fails with "keypose limit" (the paper: 25)."""
+    workers: int = 1
+    """Parallel worker processes, one simulator and one policy each; results do not depend on it."""
+
+    def validate(self, key: str) -> None:
+        from hypertasr.eval.seeds import EPISODES_PER_SEED, SEEDS_LIMIT
+
+        _check(len(self.seeds) > 0, f"{key}.seeds", "must list at least one eval seed")
+        _check(len(set(self.seeds)) == len(self.seeds), f"{key}.seeds", f"lists a seed twice: {list(self.seeds)}")
+        for i, s in enumerate(self.seeds):
+            _check(0 <= s < SEEDS_LIMIT, f"{key}.seeds[{i}]",
+                   f"must be in [0, {SEEDS_LIMIT}) so that episode seeds stay below {EPISODE_SEED_LIMIT} "
+                   f"and never meet the demo seeds (>= demos.seed_start), got {s}")
+        _check(1 <= self.episodes_per_task <= EPISODES_PER_SEED, f"{key}.episodes_per_task",
+               f"must be in [1, {EPISODES_PER_SEED}], got {self.episodes_per_task}")
+        _check(1 <= self.max_keyposes <= 200, f"{key}.max_keyposes", f"must be in [1, 200], got {self.max_keyposes}")
+        _check(1 <= self.workers <= 64, f"{key}.workers", f"must be in [1, 64], got {self.workers}")
+
+
 def _vae_default():
     from hypertasr.encoders.vae import VAEConfig
 
@@ -156,6 +186,8 @@ class Params:
     train_runs: TrainRuns = field(default_factory=TrainRuns)
     train_augment_shift: float = 0.0
     """Max random scene translation (metres) per axis during training; 0 disables."""
+    eval: EvalParams = field(default_factory=EvalParams)
+    """Closed-loop evaluation of every trained run (eval@<variant>-<seed>) and the oracle."""
 
     def validate(self, key: str) -> None:
         from hypertasr.sim.registry import TASK_NAMES
@@ -167,6 +199,12 @@ class Params:
         _check(self.profile.replace("_", "").isalnum(), "profile", f"must be a plain name, got {self.profile!r}")
         _check(0 <= self.train_augment_shift <= 0.5, "train_augment_shift",
                f"must be in [0, 0.5], got {self.train_augment_shift}")
+        from hypertasr.eval.seeds import max_episode_seed
+
+        top = max_episode_seed(self.eval.seeds, self.eval.episodes_per_task)
+        _check(top < self.demos.seed_start, "eval.seeds",
+               f"episode seeds reach {top}, which overlaps the demo seeds (>= demos.seed_start = "
+               f"{self.demos.seed_start})")
         b = self.scene_bounds
         _check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
                f"must be [x_min, y_min, z_min, x_max, y_max, z_max] with min < max, got {list(b)}")

@@ -1,4 +1,4 @@
-"""`python -m hypertasr.bench [data|stages|solvers|models|all]`."""
+"""`python -m hypertasr.bench [data|stages|solvers|models|eval|all]`."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ import argparse
 
 def main() -> None:
     p = argparse.ArgumentParser(prog="hypertasr.bench", description=__doc__)
-    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "all"],
+    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "eval", "all"],
                    help="data: throughput and recording overhead; stages: timed dvc repro of the data "
                         "stages (toy and default) and the no-op repro; solvers: solver success over "
                         "50 seeds per task; models: seconds per 1k training steps, parameters and peak "
-                        "memory of every trained variant at params.yaml's settings")
+                        "memory of every trained variant at params.yaml's settings; eval: episodes/s at 1 and 2 "
+                        "workers with the trained runs/train/3dda_hypertasr-0, the split of episode time, "
+                        "the default evaluation budget, and oracle planning+simulation vs the bare solver")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats for medians (default 3; models: 5 timed rounds)")
     p.add_argument("--threads", type=int, default=None,
@@ -38,6 +40,11 @@ def main() -> None:
 
         models.bench_models(repeats=args.repeats or 5, threads=args.threads, params_path=args.params,
                             overrides=args.overrides, warmup=args.warmup)
+    if args.what in ("eval", "all"):
+        from hypertasr.bench import eval as eval_bench
+
+        eval_bench.bench_eval(repeats=args.repeats or 3, params_path=args.params)
+        eval_bench.bench_executor_vs_solver()
 
 
 if __name__ == "__main__":

@@ -37,6 +37,8 @@ __all__ = [
     "REQUIRED_FIELDS",
     "KeyposeDataset",
     "augment_translation",
+    "canonical_quat",
+    "image_batch",
 ]
 
 DEFAULT_SCENE_BOUNDS: tuple[float, ...] = (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
@@ -75,7 +77,7 @@ def _inside(points: Tensor, scene_bounds: Sequence[float]) -> Tensor:
     return ((points >= lo) & (points <= hi)).all(dim=1, keepdim=True)
 
 
-def _canonical_quat(q: Tensor) -> Tensor:
+def canonical_quat(q: Tensor) -> Tensor:
     """(..., 4) wxyz -> w >= 0 (the contract's convention); unit norm is checked at load."""
     return torch.where(q[..., :1] < 0, -q, q)
 
@@ -150,11 +152,11 @@ class KeyposeDataset:
             self._intrinsics = _rescale_intrinsics(self._intrinsics, self._stride, self._pick)
         self._extrinsics = torch.from_numpy(cat["extrinsics"].astype(np.float32))
         self._gripper_pose = torch.from_numpy(cat["gripper_pose"].astype(np.float32))
-        self._gripper_pose[:, 3:] = _canonical_quat(self._gripper_pose[:, 3:])
+        self._gripper_pose[:, 3:] = canonical_quat(self._gripper_pose[:, 3:])
         self._gripper_open = torch.from_numpy(cat["gripper_open"].astype(np.float32))[:, None]
         target = torch.from_numpy(cat["target_pose"].astype(np.float32))
         self._target_pos = target[:, :3].contiguous()
-        self._target_quat = _canonical_quat(target[:, 3:]).contiguous()
+        self._target_quat = canonical_quat(target[:, 3:]).contiguous()
         self._target_open = torch.from_numpy(cat["target_open"].astype(np.float32))[:, None]
         self._target_ignore = torch.from_numpy(cat["target_ignore_collision"].astype(np.float32))[:, None]
         self._task_index = torch.from_numpy(
@@ -203,15 +205,9 @@ class KeyposeDataset:
         rgb, depth, points = (self._gather(k, idx) for k in _IMAGE_FIELDS)
 
         ti = torch.from_numpy(idx)
-        depth_t = torch.from_numpy(depth)[:, None]
-        points_t = torch.from_numpy(points).permute(0, 3, 1, 2).contiguous()
-        valid = (depth_t > 0) & _inside(points_t, self.scene_bounds)
         rows = self._lang_row[ti]
         batch = {
-            "rgb": _float_rgb(rgb),
-            "depth": torch.where(valid, depth_t, torch.zeros(())),
-            "points": torch.where(valid, points_t, torch.zeros(())),
-            "valid": valid,
+            **image_batch(rgb, depth, points, self.scene_bounds),
             "intrinsics": self._intrinsics[ti],
             "extrinsics": self._extrinsics[ti],
             "gripper_pose": self._gripper_pose[ti],
@@ -314,6 +310,27 @@ class KeyposeDataset:
             "lang_max_length": int(self.table.tokens.shape[1]),
             "psi": None if self.progress_encoder is None else ("cached" if self.psi_cached else "on the fly"),
         }
+
+
+def image_batch(rgb: np.ndarray, depth: np.ndarray, points: np.ndarray,
+                scene_bounds: Sequence[float]) -> dict[str, Tensor]:
+    """The image keys of a batch (rgb, depth, points, valid) from stored arrays.
+
+    rgb (B, H, W, 3) uint8, depth (B, H, W) metres, points (B, H, W, 3) world xyz ->
+    rgb (B, 3, H, W) float in [0, 1], depth (B, 1, H, W), points (B, 3, H, W) and valid
+    (B, 1, H, W) bool, with depth and points zeroed where not valid.  The evaluation's
+    policy adapter builds its observations with this too, so a policy sees at test time
+    exactly what it was trained on.
+    """
+    depth_t = torch.from_numpy(np.ascontiguousarray(depth, dtype=np.float32))[:, None]
+    points_t = torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)).permute(0, 3, 1, 2).contiguous()
+    valid = (depth_t > 0) & _inside(points_t, scene_bounds)
+    return {
+        "rgb": _float_rgb(np.ascontiguousarray(rgb)),
+        "depth": torch.where(valid, depth_t, torch.zeros(())),
+        "points": torch.where(valid, points_t, torch.zeros(())),
+        "valid": valid,
+    }
 
 
 def _float_rgb(rgb: np.ndarray) -> Tensor:

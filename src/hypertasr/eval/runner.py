@@ -1,0 +1,190 @@
+"""Many episodes over a pool of workers, with results that do not depend on the pool.
+
+The work is a list of :class:`Job` (one task, a block of episodes run in
+order).  A :class:`Factory` (picklable; it travels to every worker) builds a
+worker's environment for a task and the policy of an episode.  Each worker
+keeps one environment (rebuilt when its next job is another task) and the
+factory's cached state (e.g. the loaded model).  An episode depends only on
+its task, seed and policy: the environment rebuilds its PhysX scene and
+reseeds the planners on every reset, the policy adapter reseeds torch.  So
+which worker ran an episode, and what it ran before, does not matter; results
+come back in the canonical job order whatever order they finish in, and
+``workers=1`` runs in this process with the same code.
+
+Per job, the worker keeps the observed RGB frames and the keyposes of the
+first successful and the first failed episode (the rollouts the report
+shows); the caller picks the first of each over a task's jobs.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from hypertasr.eval.executor import EpisodeResult, run_episode
+from hypertasr.eval.interface import EvalEnv, Keypose, Observation, Policy
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    episode: int
+    """Episode number within its (task, eval seed), or the demo's episode index for the oracle."""
+    seed: int
+    """Environment seed of the episode."""
+    max_keyposes: int
+    """Keypose budget of this episode."""
+
+
+@dataclass(frozen=True)
+class Job:
+    task: str
+    block: int
+    """The eval seed (the oracle: a chunk number); with the task, the job's place in the output."""
+    episodes: tuple[EpisodeSpec, ...]
+
+
+@dataclass
+class Rollout:
+    """What the policy saw and did in one episode."""
+
+    frames: np.ndarray
+    """(K, H, W, 3) uint8: the observation before each keypose."""
+    keyposes: np.ndarray
+    """(K, 9) float64: position (3), quaternion wxyz (4), open, ignore_collision."""
+
+
+@dataclass
+class JobResult:
+    job: Job
+    results: list[EpisodeResult]
+    first_success: tuple[int, Rollout] | None = None
+    """(index into results, rollout) of the job's first successful episode."""
+    first_failure: tuple[int, Rollout] | None = None
+    cpu_times: list[float] = field(default_factory=list)
+    """CPU seconds of each episode in the worker (wall time counts other processes' load too)."""
+
+
+class Factory(Protocol):
+    """Builds what a worker needs; must be picklable (plain data, top-level class)."""
+
+    def make_env(self, task: str) -> EvalEnv: ...
+
+    def make_policy(self, task: str, episode: EpisodeSpec) -> Policy: ...
+
+
+class _Recorder:
+    """Passes a policy through and keeps what it saw and did."""
+
+    def __init__(self, policy: Policy):
+        self.policy = policy
+        self.frames: list[np.ndarray] = []
+        self.keyposes: list[np.ndarray] = []
+
+    def reset(self, seed: int) -> None:
+        self.frames, self.keyposes = [], []
+        self.policy.reset(seed)
+
+    def act(self, observation: Observation, instruction: str) -> Keypose:
+        kp = self.policy.act(observation, instruction)
+        self.frames.append(np.asarray(observation.rgb, dtype=np.uint8).copy())
+        self.keyposes.append(np.concatenate([kp.position, kp.quat_wxyz, [float(kp.open), float(kp.ignore_collision)]]))
+        return kp
+
+    def rollout(self) -> Rollout:
+        if not self.frames:
+            return Rollout(np.zeros((0, 0, 0, 3), np.uint8), np.zeros((0, 9)))
+        return Rollout(np.stack(self.frames), np.stack(self.keyposes).astype(np.float64))
+
+
+class _Worker:
+    """One worker's state: the factory, and the environment of the task it ran last."""
+
+    def __init__(self, factory: Factory):
+        self.factory = factory
+        self.task: str | None = None
+        self.env = None
+
+    def run(self, job: Job) -> JobResult:
+        if self.task != job.task:
+            self.close()
+            self.env, self.task = self.factory.make_env(job.task), job.task
+        out = JobResult(job=job, results=[])
+        for i, ep in enumerate(job.episodes):
+            rec = _Recorder(self.factory.make_policy(job.task, ep))
+            cpu = time.process_time()
+            res = run_episode(self.env, rec, ep.seed, ep.max_keyposes)
+            out.cpu_times.append(time.process_time() - cpu)
+            out.results.append(res)
+            if res.success and out.first_success is None:
+                out.first_success = (i, rec.rollout())
+            if not res.success and out.first_failure is None:
+                out.first_failure = (i, rec.rollout())
+            log.info("%s block %d episode %d seed %d: %s in %d keyposes%s (%.1f s)", job.task, job.block,
+                     ep.episode, ep.seed, "success" if res.success else "failure", res.keyposes_used,
+                     f" ({res.failure_reason})" if res.failure_reason else "", res.wall_time)
+        return out
+
+    def close(self) -> None:
+        if self.env is not None and hasattr(self.env, "close"):
+            self.env.close()
+        self.env, self.task = None, None
+
+
+_WORKER: _Worker | None = None
+
+
+def _init_worker(factory: Factory) -> None:
+    import torch
+
+    global _WORKER
+    torch.set_num_threads(1)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s[%(process)d]: %(message)s")
+    _WORKER = _Worker(factory)
+
+
+def _run_job(indexed: tuple[int, Job]) -> tuple[int, JobResult]:
+    i, job = indexed
+    assert _WORKER is not None
+    return i, _WORKER.run(job)
+
+
+def run_jobs(jobs: Sequence[Job], factory: Factory, workers: int = 1, chunksize: int = 1) -> list[JobResult]:
+    """Run ``jobs``; the results are in the order of ``jobs`` for any ``workers``.
+
+    ``chunksize`` consecutive jobs go to one worker at a time: with the jobs of a task
+    consecutive and ``chunksize`` their number, each worker builds each task's simulator
+    (seconds) once instead of once per job.  It changes who runs a job, never a result."""
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    jobs = list(jobs)
+    if workers == 1 or len(jobs) <= 1:
+        import torch
+
+        torch.set_num_threads(1)
+        w = _Worker(factory)
+        try:
+            return [w.run(j) for j in jobs]
+        finally:
+            w.close()
+    out: list[JobResult | None] = [None] * len(jobs)
+    # 'spawn': a fresh interpreter per worker, no forked SAPIEN/Vulkan or torch thread state.
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(factory,),
+                  maxtasksperchild=None) as pool:
+        for i, res in pool.imap_unordered(_run_job, list(enumerate(jobs)), chunksize=max(1, chunksize)):
+            out[i] = res
+    return out  # type: ignore[return-value]
+
+
+def iter_results(job_results: Sequence[JobResult]) -> Iterator[tuple[Job, EpisodeSpec, EpisodeResult]]:
+    for jr in job_results:
+        for ep, res in zip(jr.job.episodes, jr.results, strict=True):
+            yield jr.job, ep, res

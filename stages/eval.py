@@ -1,0 +1,38 @@
+"""Stage eval@<variant>-<seed>: closed-loop evaluation of one trained policy.
+
+Every eval seed (`eval.seeds`) x every task (`tasks`) x `eval.episodes_per_task`
+episodes, each up to `eval.max_keyposes` keyposes, on `eval.workers` worker
+processes (results do not depend on the count).  Episode seeds come from
+(eval seed, task, episode) and stay below 1e6, disjoint from the demo seeds.
+Reads params `eval`, `tasks`, `profile`, `model`, `scene_bounds`,
+`keyposes.image_size`, `progress_encoder.latent_dim`, `demos.seed_start`; the trained run
+runs/train/<variant>-<seed>, the language table and the frozen encoders.  Writes
+runs/eval/<variant>-<seed>/ (episodes.csv, metrics.json, config.json, rollouts/) and
+runs/timing/eval/<variant>-<seed>.csv (wall and phase times per episode).  A missing
+checkpoint, an unknown task or bad eval seeds exit 2 before any episode runs.
+"""
+
+import sys
+
+from hypertasr import stage
+from hypertasr.pipeline.eval import EvalInputError, check_eval_inputs, run_eval
+
+
+def main() -> None:
+    p = stage.parser(__doc__)
+    p.add_argument("--variant", required=True, help="variant name (one of train_runs.variants)")
+    p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
+    args = p.parse_args()
+    params = stage.load(args, variant=args.variant, seed=args.seed)
+    name = f"{args.variant}-{args.seed}"
+    try:
+        check_eval_inputs(params, f"runs/train/{name}", "data/language", "data/encoders")
+    except EvalInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from exc
+    run_eval(params, args.variant, args.seed, f"runs/train/{name}", f"runs/eval/{name}",
+             f"runs/timing/eval/{name}.csv")
+
+
+if __name__ == "__main__":
+    main()

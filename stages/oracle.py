@@ -1,0 +1,29 @@
+"""Stage oracle: replay every demo's ground-truth keyposes through the eval executor.
+
+It measures the executor, not a policy: each task must reach >= 95% success.
+The oracle runs each demo on the demo's own seed, with a keypose budget of
+max(`eval.max_keyposes`, keyposes in that demo): a few demos need more keyposes than
+the policies' limit (pull_cube_tool's tool-pulling demos), and cutting their replay
+short would measure the limit, not the executor.  Reads params `eval.max_keyposes`,
+`eval.workers`, `tasks`, `profile`, `keyposes.image_size`; data/demos and data/keyposes.
+Writes runs/oracle/ (episodes.csv, metrics.json, config.json) and runs/timing/oracle.csv.
+"""
+
+import sys
+
+from hypertasr import stage
+from hypertasr.pipeline.eval import EvalInputError, run_oracle_stage
+
+
+def main() -> None:
+    args = stage.parser(__doc__).parse_args()
+    params = stage.load(args)
+    try:
+        run_oracle_stage(params, "runs/oracle", "runs/timing/oracle.csv")
+    except EvalInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from exc
+
+
+if __name__ == "__main__":
+    main()

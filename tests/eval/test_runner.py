@@ -1,0 +1,64 @@
+"""The worker pool: results and their bytes do not depend on the number of workers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fake_factory import FakeFactory
+
+from hypertasr.eval.runner import EpisodeSpec, Job, run_jobs
+from hypertasr.eval.seeds import episode_seed
+from hypertasr.pipeline.eval import EPISODE_COLUMNS, _csv_text, _rows
+
+TASKS = ("task_a", "task_b", "task_c")
+
+
+def jobs(seeds=(0, 1), episodes=4, max_keyposes=5):
+    return [Job(t, s, tuple(EpisodeSpec(e, episode_seed(s, t, e), max_keyposes) for e in range(episodes)))
+            for t in TASKS for s in seeds]
+
+
+def csv_bytes(results) -> bytes:
+    return _csv_text(EPISODE_COLUMNS, _rows(results, "fake", 0)).encode()
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return run_jobs(jobs(), FakeFactory(), workers=1)
+
+
+def test_results_follow_the_job_order(serial):
+    assert [(r.job.task, r.job.block) for r in serial] == [(j.task, j.block) for j in jobs()]
+    reasons = {res.failure_reason for r in serial for res in r.results}
+    assert {"", "pose unreachable", "keypose limit"} <= reasons  # the test case exercises all paths
+
+
+def test_two_workers_give_the_same_bytes(serial):
+    parallel = run_jobs(jobs(), FakeFactory(), workers=2)
+    assert csv_bytes(run_jobs(jobs(), FakeFactory(), workers=2, chunksize=2)) == csv_bytes(serial)
+    assert csv_bytes(parallel) == csv_bytes(serial)
+    for a, b in zip(serial, parallel, strict=True):
+        for ka in ("first_success", "first_failure"):
+            ra, rb = getattr(a, ka), getattr(b, ka)
+            assert (ra is None) == (rb is None)
+            if ra is not None:
+                assert ra[0] == rb[0]
+                np.testing.assert_array_equal(ra[1].frames, rb[1].frames)
+                np.testing.assert_array_equal(ra[1].keyposes, rb[1].keyposes)
+
+
+def test_rollouts_are_the_first_of_each_kind(serial):
+    for r in serial:
+        ok = [i for i, res in enumerate(r.results) if res.success]
+        bad = [i for i, res in enumerate(r.results) if not res.success]
+        assert (r.first_success[0] if r.first_success else None) == (ok[0] if ok else None)
+        assert (r.first_failure[0] if r.first_failure else None) == (bad[0] if bad else None)
+        if r.first_failure:
+            i, roll = r.first_failure
+            k = r.results[i].keyposes_used
+            assert roll.frames.shape[0] == roll.keyposes.shape[0] == k and roll.keyposes.shape[1] == 9
+
+
+def test_workers_must_be_positive():
+    with pytest.raises(ValueError, match="workers"):
+        run_jobs(jobs(), FakeFactory(), workers=0)
