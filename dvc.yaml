@@ -53,6 +53,7 @@ stages:
       - data/keyposes
       - src/hypertasr/data/composition.py
       - src/hypertasr/report/tables.py
+      - src/hypertasr/report/format.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/sim/tasks
     params:
@@ -219,3 +220,150 @@ stages:
       # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
       - runs/eval/${item.variant}-${item.seed}
       - runs/timing/eval/${item.variant}-${item.seed}.csv
+  saliency:
+    # Attention maps (paper Figure 3) of the variants the report shows.
+    foreach: ${report.saliency_variants}
+    do:
+      cmd: >-
+        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
+        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0
+        python stages/saliency.py --variant ${item}
+      deps:
+        - stages/saliency.py
+        - runs/train/${item}-${report.saliency_seed}
+        - data/keyposes
+        - data/language
+        - data/encoders/backbone
+        - data/encoders/progress_encoder
+        - src/hypertasr/report/saliency.py
+        - src/hypertasr/pipeline/saliency.py
+        - src/hypertasr/pipeline/train.py
+        - src/hypertasr/data/dataset.py
+        - src/hypertasr/models
+        - src/hypertasr/train
+        - src/hypertasr/encoders
+        - src/hypertasr/config.py
+        - src/hypertasr/stage.py
+        - src/hypertasr/io.py
+      params:
+        - profile
+        - tasks
+        - scene_bounds
+        - model
+        - keyposes.image_size
+        - progress_encoder.latent_dim
+        - report.saliency_variants
+        - report.saliency_tasks
+        - report.saliency_episode
+        - report.saliency_seed
+      outs:
+        - runs/saliency/${item}
+  report:
+    # Reads every run of train_runs (train metrics and curves, runs/timing/<run>.json,
+    # runs/eval/<run>/), the oracle, the attention maps and the dataset table.
+    cmd: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONHASHSEED=0 MPLBACKEND=Agg
+      python stages/report.py
+    deps:
+      - stages/report.py
+      - runs/train
+      - runs/timing
+      - runs/eval
+      - runs/oracle
+      - runs/saliency
+      - reports/tables/dataset.md
+      - src/hypertasr/report
+      - src/hypertasr/pipeline/report.py
+      - src/hypertasr/models/variants.py
+      - src/hypertasr/config.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/io.py
+    params:
+      - profile
+      - tasks
+      - train_runs
+      - report
+      - model
+      - train
+      - variants
+      - keyposes.image_size
+      - eval.max_keyposes
+    outs:
+      # Committed to git like the dataset table.  tables/compute/ holds wall-clock seconds
+      # (machine-dependent bytes; the golden hash check skips it, see hypertasr.golden).
+      - reports/tables/table1_success.md:
+          cache: false
+      - reports/tables/table1_success.tex:
+          cache: false
+      - reports/tables/table3_ablation.md:
+          cache: false
+      - reports/tables/table3_ablation.tex:
+          cache: false
+      - reports/tables/table9_ablation_voxel.md:
+          cache: false
+      - reports/tables/table9_ablation_voxel.tex:
+          cache: false
+      - reports/tables/table10_ablation_pointcloud.md:
+          cache: false
+      - reports/tables/table10_ablation_pointcloud.tex:
+          cache: false
+      - reports/tables/table11_length.md:
+          cache: false
+      - reports/tables/table11_length.tex:
+          cache: false
+      - reports/tables/table6_hyper_voxel.md:
+          cache: false
+      - reports/tables/table6_hyper_voxel.tex:
+          cache: false
+      - reports/tables/table7_hyper_pointcloud.md:
+          cache: false
+      - reports/tables/table7_hyper_pointcloud.tex:
+          cache: false
+      - reports/tables/claims.md:
+          cache: false
+      - reports/tables/claims.tex:
+          cache: false
+      - reports/tables/variants.md:
+          cache: false
+      - reports/tables/variants.tex:
+          cache: false
+      - reports/tables/failures.md:
+          cache: false
+      - reports/tables/failures.tex:
+          cache: false
+      - reports/tables/compute:
+          cache: false
+      - reports/figures:
+          cache: false
+      - reports/plots:
+          cache: false
+      - reports/index.html:
+          cache: false
+      - reports/README.md:
+          cache: false
+      - reports/metrics.json:
+          cache: false
+
+metrics:
+  - reports/metrics.json
+plots:
+  - reports/plots/success.csv:
+      title: Average success rate (%) per variant
+      template: bar_horizontal
+      x: success
+      y: variant
+  - training_loss:
+      title: Training loss (dvclive curves of train@<variant>-0)
+      template: linear
+      x: step
+      y:
+        runs/train/gnfactor-0/live/plots/metrics/train/total.tsv: total
+        runs/train/gnfactor_hypertasr-0/live/plots/metrics/train/total.tsv: total
+        runs/train/gnfactor_hypertasr_distill-0/live/plots/metrics/train/total.tsv: total
+        runs/train/gnfactor_hypertasr_tau-0/live/plots/metrics/train/total.tsv: total
+        runs/train/gnfactor_hypertasr_theta_omega-0/live/plots/metrics/train/total.tsv: total
+        runs/train/3dda-0/live/plots/metrics/train/total.tsv: total
+        runs/train/3dda_transformer-0/live/plots/metrics/train/total.tsv: total
+        runs/train/3dda_hypertasr-0/live/plots/metrics/train/total.tsv: total
+        runs/train/3dda_hypertasr_tau-0/live/plots/metrics/train/total.tsv: total
+        runs/train/3dda_hypertasr_theta_omega-0/live/plots/metrics/train/total.tsv: total

@@ -83,6 +83,7 @@ model:
   pc_heads: 2
   diffusion_timesteps: 100
   sampling_steps: 10
+  diffusion_prediction: sample
   hypernet_steps: 8
   hypernet_rank: 8
 train:
@@ -100,34 +101,34 @@ train:
 variants:
   gnfactor:
     optimizer: lamb
-    lr: 0.0005
+    lr: 0.005
   gnfactor_hypertasr:
     optimizer: lamb
-    lr: 0.0005
+    lr: 0.005
   gnfactor_hypertasr_distill:
     optimizer: lamb
-    lr: 0.0005
+    lr: 0.005
   gnfactor_hypertasr_tau:
     optimizer: lamb
-    lr: 0.0005
+    lr: 0.005
   gnfactor_hypertasr_theta_omega:
     optimizer: lamb
-    lr: 0.0005
+    lr: 0.005
   3dda:
     optimizer: adam
-    lr: 0.0001
+    lr: 0.001
   3dda_transformer:
     optimizer: adam
-    lr: 0.0001
+    lr: 0.001
   3dda_hypertasr:
     optimizer: adam
-    lr: 0.0001
+    lr: 0.001
   3dda_hypertasr_tau:
     optimizer: adam
-    lr: 0.0001
+    lr: 0.001
   3dda_hypertasr_theta_omega:
     optimizer: adam
-    lr: 0.0001
+    lr: 0.001
 train_runs:
   variants:
   - gnfactor
@@ -153,3 +154,19 @@ eval:
   episodes_per_task: 3
   max_keyposes: 25
   workers: 2
+report:
+  saliency_variants:
+  - gnfactor
+  - gnfactor_hypertasr
+  - 3dda
+  - 3dda_hypertasr
+  saliency_tasks:
+  - pick_cube
+  - stack_cube
+  saliency_episode: 0
+  saliency_seed: 0
+  rollout_variant: 3dda_hypertasr
+  alpha: 0.05
+  min_effect: 0.05
+  equivalence_margin: 0.05
+  commit: ''

@@ -47,6 +47,7 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   pc_heads: 2
   diffusion_timesteps: 100
   sampling_steps: 10
+  diffusion_prediction: sample  # paper/3DDA: epsilon; at 1500 steps epsilon did not learn (see README)
   hypernet_steps: 8
   hypernet_rank: 8
 train:                  # shared by every variant
@@ -61,17 +62,18 @@ train:                  # shared by every variant
   checkpoint_every: 500
   log_every: 20
   num_threads: 1
-variants:               # per-variant overrides of `train` (paper Tables 6 and 7)
-  gnfactor: {optimizer: lamb, lr: 0.0005}
-  gnfactor_hypertasr: {optimizer: lamb, lr: 0.0005}
-  gnfactor_hypertasr_distill: {optimizer: lamb, lr: 0.0005}
-  gnfactor_hypertasr_tau: {optimizer: lamb, lr: 0.0005}
-  gnfactor_hypertasr_theta_omega: {optimizer: lamb, lr: 0.0005}
-  3dda: {optimizer: adam, lr: 0.0001}
-  3dda_transformer: {optimizer: adam, lr: 0.0001}
-  3dda_hypertasr: {optimizer: adam, lr: 0.0001}
-  3dda_hypertasr_tau: {optimizer: adam, lr: 0.0001}
-  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.0001}
+variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
+                        # Adam 1e-4), which at 1500 steps left translation unlearned (README)
+  gnfactor: {optimizer: lamb, lr: 0.005}
+  gnfactor_hypertasr: {optimizer: lamb, lr: 0.005}
+  gnfactor_hypertasr_distill: {optimizer: lamb, lr: 0.005}
+  gnfactor_hypertasr_tau: {optimizer: lamb, lr: 0.005}
+  gnfactor_hypertasr_theta_omega: {optimizer: lamb, lr: 0.005}
+  3dda: {optimizer: adam, lr: 0.001}
+  3dda_transformer: {optimizer: adam, lr: 0.001}
+  3dda_hypertasr: {optimizer: adam, lr: 0.001}
+  3dda_hypertasr_tau: {optimizer: adam, lr: 0.001}
+  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001}
 train_runs:
   variants: [gnfactor, gnfactor_hypertasr, gnfactor_hypertasr_distill, gnfactor_hypertasr_tau,
              gnfactor_hypertasr_theta_omega, 3dda, 3dda_transformer, 3dda_hypertasr,
@@ -90,3 +92,13 @@ eval:                   # closed-loop evaluation (eval@<variant>-<seed>) and the
   episodes_per_task: 3
   max_keyposes: 25      # the paper's limit
   workers: 2            # one simulator per core; results do not depend on it
+report:                 # the report stage and its attention maps (saliency@<variant>)
+  saliency_variants: [gnfactor, gnfactor_hypertasr, 3dda, 3dda_hypertasr]
+  saliency_tasks: [pick_cube, stack_cube]
+  saliency_episode: 0
+  saliency_seed: 0
+  rollout_variant: 3dda_hypertasr
+  alpha: 0.05           # one-sided Welch t-tests across seeds
+  min_effect: 0.05      # 5 points: smaller improvements do not count as the claimed effect
+  equivalence_margin: 0.05  # claim 6, TOST margin (absolute success rate)
+  commit: ""            # set with `dvc exp run -S report.commit=$(git rev-parse HEAD)`; see README

@@ -19,14 +19,20 @@ model:
   perceiver_layers: 6
   pc_dim: 120
   pc_heads: 4
+  diffusion_prediction: epsilon   # 3DDA predicts the noise
 train:
   steps: 200000
   batch_size: 1
-variants:               # the paper trains 3DDA for 600k iterations (GNFactor: 200k)
-  3dda: {steps: 600000}
-  3dda_transformer: {steps: 600000}
-  3dda_hypertasr: {steps: 600000}
-  3dda_hypertasr_tau: {steps: 600000}
-  3dda_hypertasr_theta_omega: {steps: 600000}
+variants:               # the paper: GNFactor LAMB 5e-4 for 200k iterations, 3DDA Adam 1e-4 for 600k
+  gnfactor: {lr: 0.0005}
+  gnfactor_hypertasr: {lr: 0.0005}
+  gnfactor_hypertasr_distill: {lr: 0.0005}
+  gnfactor_hypertasr_tau: {lr: 0.0005}
+  gnfactor_hypertasr_theta_omega: {lr: 0.0005}
+  3dda: {steps: 600000, lr: 0.0001}
+  3dda_transformer: {steps: 600000, lr: 0.0001}
+  3dda_hypertasr: {steps: 600000, lr: 0.0001}
+  3dda_hypertasr_tau: {steps: 600000, lr: 0.0001}
+  3dda_hypertasr_theta_omega: {steps: 600000, lr: 0.0001}
 eval:                   # the paper: 5 seeds x 25 episodes per task, at most 25 keyposes
   episodes_per_task: 25

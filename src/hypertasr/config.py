@@ -137,6 +137,59 @@ class EvalParams:
         _check(1 <= self.workers <= 64, f"{key}.workers", f"must be in [1, 64], got {self.workers}")
 
 
+@dataclass(frozen=True)
+class ReportParams:
+    saliency_variants: tuple[str, ...] = ("gnfactor", "gnfactor_hypertasr", "3dda", "3dda_hypertasr")
+    """Variants whose attention maps (saliency@<variant>) the report shows; each paradigm's baseline
+    is drawn beside its HyperTASR variants."""
+    saliency_tasks: tuple[str, ...] = ("pick_cube", "stack_cube")
+    """Tasks of the attention maps (paper Figure 3 shows two)."""
+    saliency_episode: int = 0
+    """Demo episode (index in data/keyposes/<task>) whose keyposes the maps are computed on."""
+    saliency_seed: int = 0
+    """Training seed of the runs the maps come from (one of train_runs.seeds)."""
+    rollout_variant: str = "3dda_hypertasr"
+    """Variant whose rollout strips (a successful and a failed episode per task) the report shows."""
+    alpha: float = 0.05
+    """Significance level of the claim tests (one-sided Welch t-tests across seeds)."""
+    min_effect: float = 0.05
+    """Smallest success-rate difference (absolute, 0.05 = 5 points) a claimed improvement must reach;
+    a claim is 'not supported' when the data rule out an effect this large."""
+    equivalence_margin: float = 0.05
+    """Claim 6 ('roughly equal'): equivalent when the difference is within +- this (TOST)."""
+    commit: str = ""
+    """Commit shown on the page; pass it with `dvc exp run -S report.commit=$(git rev-parse HEAD)`.
+    Empty by default so that the report's bytes do not change on every commit."""
+
+    def validate(self, key: str) -> None:
+        from hypertasr.models.variants import variant_names
+
+        for i, v in enumerate(self.saliency_variants):
+            _check(v in variant_names(), f"{key}.saliency_variants[{i}]",
+                   f"unknown variant '{v}'; known: {', '.join(variant_names())}")
+        _check(self.rollout_variant in variant_names(), f"{key}.rollout_variant",
+               f"unknown variant '{self.rollout_variant}'; known: {', '.join(variant_names())}")
+        _check(self.saliency_episode >= 0, f"{key}.saliency_episode", f"must be >= 0, got {self.saliency_episode}")
+        _check(0 < self.alpha < 0.5, f"{key}.alpha", f"must be in (0, 0.5), got {self.alpha}")
+        _check(0 <= self.min_effect <= 1, f"{key}.min_effect", f"must be in [0, 1], got {self.min_effect}")
+        _check(0 < self.equivalence_margin <= 1, f"{key}.equivalence_margin",
+               f"must be in (0, 1], got {self.equivalence_margin}")
+        _check(all(c in "0123456789abcdef" for c in self.commit) and len(self.commit) <= 40, f"{key}.commit",
+               f"must be empty or a hex commit id, got {self.commit!r}")
+
+    def check_against(self, params: Params) -> None:
+        """Cross-section checks: the report's tasks, variants and seed must be ones the pipeline runs."""
+        for i, t in enumerate(self.saliency_tasks):
+            _check(t in params.tasks, f"report.saliency_tasks[{i}]", f"task '{t}' is not in tasks")
+        for i, v in enumerate(self.saliency_variants):
+            _check(v in params.train_runs.variants, f"report.saliency_variants[{i}]",
+                   f"variant '{v}' is not in train_runs.variants")
+        _check(self.rollout_variant in params.train_runs.variants, "report.rollout_variant",
+               f"variant '{self.rollout_variant}' is not in train_runs.variants")
+        _check(self.saliency_seed in params.train_runs.seeds, "report.saliency_seed",
+               f"seed {self.saliency_seed} is not in train_runs.seeds")
+
+
 def _vae_default():
     from hypertasr.encoders.vae import VAEConfig
 
@@ -188,6 +241,8 @@ class Params:
     """Max random scene translation (metres) per axis during training; 0 disables."""
     eval: EvalParams = field(default_factory=EvalParams)
     """Closed-loop evaluation of every trained run (eval@<variant>-<seed>) and the oracle."""
+    report: ReportParams = field(default_factory=ReportParams)
+    """The report stage and its saliency maps (which variants, tasks, claim-test settings)."""
 
     def validate(self, key: str) -> None:
         from hypertasr.sim.registry import TASK_NAMES
@@ -205,6 +260,8 @@ class Params:
         _check(top < self.demos.seed_start, "eval.seeds",
                f"episode seeds reach {top}, which overlaps the demo seeds (>= demos.seed_start = "
                f"{self.demos.seed_start})")
+        if self.train_runs.variants:
+            self.report.check_against(self)
         b = self.scene_bounds
         _check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
                f"must be [x_min, y_min, z_min, x_max, y_max, z_max] with min < max, got {list(b)}")
