@@ -62,3 +62,11 @@ def test_rollouts_are_the_first_of_each_kind(serial):
 def test_workers_must_be_positive():
     with pytest.raises(ValueError, match="workers"):
         run_jobs(jobs(), FakeFactory(), workers=0)
+
+
+def test_recorded_settings_leave_out_workers():
+    from hypertasr.config import EvalParams
+    from hypertasr.pipeline.eval import _result_settings
+
+    a, b = _result_settings(EvalParams(workers=1)), _result_settings(EvalParams(workers=4))
+    assert a == b and "workers" not in a and a["max_keyposes"] == 25

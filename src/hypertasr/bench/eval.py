@@ -94,34 +94,39 @@ def _cpu_seconds() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
-def bench_executor_vs_solver(demos: int = 3) -> None:
+def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str, ...] | None = None) -> None:
     """Oracle replay of the first demos of each task: planning + simulation per keypose against the
-    bare demo solver's seconds per keypose on the same seeds (target: within x2)."""
+    bare demo solver's seconds per keypose on the same seeds (target: within x2).  The two alternate
+    ``repeats`` times (medians), so a change in the machine's load hits both alike.  The executor's
+    simulation includes what the solver does not do: the scene rebuild of every reset (0.25 s) and
+    the settle steps and success check after every keypose."""
     from hypertasr.eval.oracle import load_demo_keyposes
+    from hypertasr.eval.runner import run_jobs
     from hypertasr.pipeline.eval import OracleFactory, oracle_jobs
     from hypertasr.sim.make import make_env
     from hypertasr.sim.solvers import run_solver
 
     params = load_params()
-    from hypertasr.eval.runner import run_jobs
-
     print(f"== executor vs bare solver: first {demos} demos per task, oracle planning+simulation per keypose "
-          f"vs solver seconds per keypose (same seeds)")
+          f"vs solver seconds per keypose (same seeds), {repeats} alternating repeats")
     ratios = []
-    for task in params.tasks:
+    for task in tasks or params.tasks:
         ds = load_demo_keyposes(Path("data/keyposes") / task, Path("data/demos") / task)[:demos]
         factory = OracleFactory(params.keyposes.image_size, {task: {d["episode"]: d["keyposes"] for d in ds}})
-        res = [r for jr in run_jobs(oracle_jobs({task: ds}, params.eval.max_keyposes), factory, 1)
-               for r in jr.results]
-        ex = sum(r.times["planning"] + r.times["simulation"] for r in res) / sum(r.keyposes_used for r in res)
+        jobs = oracle_jobs({task: ds}, params.eval.max_keyposes)
         env = make_env(task)
-        t = time.perf_counter()
-        for d in ds:
-            run_solver(env, task, d["seed"])
-        solver = (time.perf_counter() - t) / sum(len(d["keyposes"]) for d in ds)
+        ex, sol, ok = [], [], 0
+        for _ in range(repeats):
+            res = [r for jr in run_jobs(jobs, factory, 1) for r in jr.results]
+            ok = sum(r.success for r in res)
+            ex.append(sum(r.times["planning"] + r.times["simulation"] for r in res) / sum(r.keyposes_used for r in res))
+            t = time.perf_counter()
+            for d in ds:
+                run_solver(env, task, d["seed"])
+            sol.append((time.perf_counter() - t) / sum(len(d["keyposes"]) for d in ds))
         env.close()
-        ratios.append(ex / solver)
-        print(f"{task:18s} executor {ex:.3f} s/keypose (render {statistics.fmean(r.times['render'] for r in res):.2f}"
-              f" s/episode not counted) | solver {solver:.3f} s/keypose | x{ex / solver:.2f} | oracle "
-              f"{sum(r.success for r in res)}/{len(res)}")
+        r = median(ex) / median(sol)
+        ratios.append(r)
+        print(f"{task:18s} executor {median(ex):.3f} s/keypose | solver {median(sol):.3f} s/keypose | x{r:.2f} | "
+              f"oracle {ok}/{len(ds)}")
     print(f"executor / solver per keypose: median x{median(ratios):.2f}, max x{max(ratios):.2f} (target <= x2)")

@@ -188,7 +188,7 @@ def run_eval(params: Params, variant: str, seed: int, run_dir: str | Path, out_d
                **summarise(rows, tasks, list(ev.seeds))}
     write_json(out_dir / "metrics.json", metrics)
     write_json(out_dir / "config.json", {"variant": variant, "train_seed": int(seed), "profile": params.profile,
-                                         "tasks": tasks, "eval": to_dict(ev), "run_dir": str(run_dir),
+                                         "tasks": tasks, "eval": _result_settings(ev), "run_dir": str(run_dir),
                                          "checkpoint_fingerprint": (Path(run_dir) / "fingerprint.txt").read_text().strip(),
                                          "image_size": params.keyposes.image_size})
     _write_rollouts(out_dir / "rollouts", results, tasks)
@@ -253,13 +253,19 @@ def run_oracle_stage(params: Params, out_dir: str | Path, timing_path: str | Pat
         summary["tasks"][t]["demos_over_max_keyposes"] = sum(len(d["keyposes"]) > ev.max_keyposes for d in demos[t])
     metrics = {"variant": "oracle", "profile": params.profile, "max_keyposes": ev.max_keyposes, **summary}
     write_json(out_dir / "metrics.json", metrics)
-    write_json(out_dir / "config.json", {"profile": params.profile, "tasks": tasks, "eval": to_dict(ev),
+    write_json(out_dir / "config.json", {"profile": params.profile, "tasks": tasks, "eval": _result_settings(ev),
                                          "image_size": params.keyposes.image_size,
                                          "keypose_budget": "max(eval.max_keyposes, keyposes in the demo)"})
     return metrics
 
 
 # ------------------------------------------------------------------ writers
+def _result_settings(ev) -> dict:
+    """The eval settings results depend on: not ``workers``, so that the output folder's bytes
+    (and DVC hash) are the same for any number of workers."""
+    return {k: v for k, v in to_dict(ev).items() if k != "workers"}
+
+
 def _rows(results: Sequence[JobResult], variant: str, train_seed: int | None) -> list[dict]:
     rows = []
     for job, ep, res in iter_results(results):
