@@ -117,18 +117,23 @@ variants:
   3dda:
     optimizer: adam
     lr: 0.001
+    steps: 4000
   3dda_transformer:
     optimizer: adam
     lr: 0.001
+    steps: 4000
   3dda_hypertasr:
     optimizer: adam
     lr: 0.001
+    steps: 4000
   3dda_hypertasr_tau:
     optimizer: adam
     lr: 0.001
+    steps: 4000
   3dda_hypertasr_theta_omega:
     optimizer: adam
     lr: 0.001
+    steps: 4000
 train_runs:
   variants:
   - gnfactor

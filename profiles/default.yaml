@@ -63,17 +63,19 @@ train:                  # shared by every variant
   log_every: 20
   num_threads: 1
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
-                        # Adam 1e-4), which at 1500 steps left translation unlearned (README)
+                        # Adam 1e-4), which at 1500 steps left translation unlearned, and 4000 steps
+                        # for the point-cloud paradigm, which at 1500 fit the demos but never succeeded
+                        # in closed loop (README, "Training at the default scale")
   gnfactor: {optimizer: lamb, lr: 0.005}
   gnfactor_hypertasr: {optimizer: lamb, lr: 0.005}
   gnfactor_hypertasr_distill: {optimizer: lamb, lr: 0.005}
   gnfactor_hypertasr_tau: {optimizer: lamb, lr: 0.005}
   gnfactor_hypertasr_theta_omega: {optimizer: lamb, lr: 0.005}
-  3dda: {optimizer: adam, lr: 0.001}
-  3dda_transformer: {optimizer: adam, lr: 0.001}
-  3dda_hypertasr: {optimizer: adam, lr: 0.001}
-  3dda_hypertasr_tau: {optimizer: adam, lr: 0.001}
-  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001}
+  3dda: {optimizer: adam, lr: 0.001, steps: 4000}
+  3dda_transformer: {optimizer: adam, lr: 0.001, steps: 4000}
+  3dda_hypertasr: {optimizer: adam, lr: 0.001, steps: 4000}
+  3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 4000}
+  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 4000}
 train_runs:
   variants: [gnfactor, gnfactor_hypertasr, gnfactor_hypertasr_distill, gnfactor_hypertasr_tau,
              gnfactor_hypertasr_theta_omega, 3dda, 3dda_transformer, 3dda_hypertasr,

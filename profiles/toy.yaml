@@ -32,6 +32,13 @@ train:
   warmup: 1
   checkpoint_every: 2
   log_every: 2
+  num_threads: 1
+variants:               # the default profile's per-variant step counts, back to the toy's
+  3dda: {steps: 4}
+  3dda_transformer: {steps: 4}
+  3dda_hypertasr: {steps: 4}
+  3dda_hypertasr_tau: {steps: 4}
+  3dda_hypertasr_theta_omega: {steps: 4}
 eval:                   # 2 seeds x 10 tasks x 1 episode of at most 3 keyposes per trained run
   seeds: [0, 1]
   episodes_per_task: 1

@@ -4,6 +4,12 @@ Checks that (1) every stage's output hashes equal the golden ones in
 tests/golden/toy_hashes.json (when this machine's platform class matches the
 golden's), and (2) a forced second run gives identical hashes.
 
+The golden file was made by another run, so when it applies it already checks
+run-to-run identity of every stage; the forced second run then covers one
+stage of each kind (RERUN, the most complex variant of each paradigm), which
+keeps CI time down.  On another platform class, where the golden comparison is
+skipped, the second run reruns the whole DAG.
+
 Regenerate the golden file on purpose with `make golden` and say why in the commit.
 """
 
@@ -22,6 +28,21 @@ pytestmark = [pytest.mark.e2e, pytest.mark.sim]
 
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "toy_hashes.json"
+
+RERUN = (
+    "demos@pick_cube", "keyposes@pick_cube", "dataset", "language", "progress_encoder", "backbone",
+    "train@gnfactor_hypertasr_distill-0", "train@3dda_hypertasr_theta_omega-0", "oracle",
+    "eval@gnfactor_hypertasr-0", "eval@3dda_hypertasr-0", "saliency@3dda_hypertasr", "report",
+)
+"""Stages the forced second run repeats when the golden hashes apply to this machine."""
+
+
+def _golden_applies() -> bool:
+    """True when the first run's hashes are compared with (or written as) golden ones made on this
+    platform class."""
+    if os.environ.get("UPDATE_GOLDEN") == "1":
+        return True
+    return GOLDEN.is_file() and json.loads(GOLDEN.read_text())["platform"] == platform_class()
 
 
 def _copy_repo(dst: Path) -> None:
@@ -56,7 +77,12 @@ def toy_runs(tmp_path_factory):
     _run([sys.executable, "-m", "hypertasr", "profile", "toy"], work, env)
     _run(["dvc", "repro"], work, env)
     first = stage_hashes(work / "dvc.lock")
-    _run(["dvc", "repro", "--force"], work, env)
+    if _golden_applies():
+        missing = [st for st in RERUN if st not in first]
+        assert not missing, f"RERUN names stages the DAG does not have: {missing}"
+        _run(["dvc", "repro", "--force", "--single-item", *RERUN], work, env)
+    else:
+        _run(["dvc", "repro", "--force"], work, env)
     second = stage_hashes(work / "dvc.lock")
     return work, first, second
 
