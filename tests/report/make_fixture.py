@@ -119,11 +119,13 @@ def main() -> None:
         _write_eval(runs / "eval" / f"{v}-0", v, rates, 0)
     _write_eval(runs / "oracle", "oracle", ORACLE, None)
     # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
+    # (the eval stage's layout: rollouts/<task>_<kind>/frames.npy)
     roll = runs / "eval" / "3dda_hypertasr-0" / "rollouts"
-    roll.mkdir(parents=True, exist_ok=True)
-    np.savez(roll / "pick_cube_success.npz", frames=np.stack([_scene(k, "pick_cube") for k in range(3)]))
-    np.savez(roll / "pick_cube_failure.npz", frames=np.stack([_scene(0, "pick_cube")] * 2))
-    np.savez(roll / "stack_cube_success.npz", frames=np.stack([_scene(k, "stack_cube") for k in range(4)]))
+    for name, frames in (("pick_cube_success", [_scene(k, "pick_cube") for k in range(3)]),
+                         ("pick_cube_failure", [_scene(0, "pick_cube")] * 2),
+                         ("stack_cube_success", [_scene(k, "stack_cube") for k in range(4)])):
+        (roll / name).mkdir(parents=True, exist_ok=True)
+        np.save(roll / name / "frames.npy", np.stack(frames))
     # attention maps: HyperTASR focused on the red cube, baselines spread over the scene
     for v in ("gnfactor", "gnfactor_hypertasr", "3dda", "3dda_hypertasr"):
         for t in TASKS:

@@ -60,8 +60,7 @@ def load_saliency(path: Path) -> dict:
 def _load_frames(path: Path | None) -> np.ndarray | None:
     if path is None:
         return None
-    with np.load(path, allow_pickle=False) as z:
-        return z["frames"]
+    return np.load(Path(path) / "frames.npy", allow_pickle=False)
 
 
 def _metrics(r: Results, verdicts) -> dict:

@@ -6,7 +6,7 @@ Inputs (paths relative to the repository root):
   ``live/plots/metrics/train/<name>.tsv`` (columns ``step``, ``<name>``);
 - ``runs/timing/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``);
 - ``runs/eval/<variant>-<seed>/metrics.json``, ``episodes.csv`` and
-  ``rollouts/<task>_{success,failure}.npz``;
+  ``rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/oracle/metrics.json``;
 - ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.report.saliency`).
 
@@ -211,10 +211,11 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], variants:
             evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv")
         for task in tasks:
             for kind in ("success", "failure"):
-                p = runs / "eval" / f"{v}-{train_seeds[0]}" / "rollouts" / f"{task}_{kind}.npz"
-                if p.is_file():
+                p = runs / "eval" / f"{v}-{train_seeds[0]}" / "rollouts" / f"{task}_{kind}"
+                if (p / "frames.npy").is_file():
                     rollouts[v, task, kind] = p
-    oracle = load_eval(runs / "oracle" / "metrics.json", tasks, runs / "oracle" / "episodes.csv")
+    # The oracle runs on demo seeds, not eval seeds: no per-eval-seed lengths.
+    oracle = load_eval(runs / "oracle" / "metrics.json", tasks)
     saliency = {}
     for v in saliency_variants:
         for task in saliency_tasks:
