@@ -165,17 +165,18 @@ def table8(r: Results) -> Table:
     rows = []
     for v in r.variants:
         tr = [r.train[v, s] for s in r.train_seeds]
-        secs = np.array([r.timing[v, s] for s in r.train_seeds])
+        secs = np.array([r.timing[v, s] for s in r.train_seeds if r.timing[v, s] is not None])
         paper = paper_numbers()["tables"]["table8"]["rows"].get(v, {})
         rows.append((v, get_variant(v).paradigm, params_m(tr[0].parameters), params_m(tr[0].trainable_parameters),
-                     Cell(float(secs.mean()), digits=1),
+                     Cell(float(secs.mean()), digits=1) if secs.size else "–",
                      f"{paper['parameters_m']:.2f}M" if paper else "–",
                      Cell(paper.get("s_per_1k_steps")) if paper else "–"))
     return Table("table8_compute", "Table 8 analogue: computation cost", (
         "Variant", "Paradigm", "Parameters", "Trainable", "s / 1k steps (this CPU)", "Params (paper)",
         "s / 1k steps (paper, GPU)"), (("", tuple(rows)),), label="tab:ours_compute",
         note="Seconds per 1k training steps are wall-clock measurements on the machine that ran the "
-        "pipeline (runs/timing/), 1 thread; they change from machine to machine. Parameters include "
+        "pipeline (runs/timing/), 1 thread; they change from machine to machine (– : the run resumed "
+        "from its final checkpoint and timed no steps). Parameters include "
         "the frozen backbone.")
 
 

@@ -74,7 +74,7 @@ class Results:
     train: dict[tuple[str, int], TrainResult]
     evals: dict[tuple[str, int], EvalResult]
     oracle: EvalResult | None
-    timing: dict[tuple[str, int], float] = field(default_factory=dict)
+    timing: dict[tuple[str, int], float | None] = field(default_factory=dict)
     """Seconds per 1k training steps (wall clock; machine-dependent)."""
     rollouts: dict[tuple[str, str, str], Path] = field(default_factory=dict)
     """(variant, task, 'success' | 'failure') -> npz of keypose frames (train seed: the first)."""
@@ -206,7 +206,9 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], variants:
             name = f"{v}-{s}"
             train[v, s] = load_train(runs / "train" / name)
             t = _read_json(runs / "timing" / f"{name}.json")
-            timing[v, s] = float(_get(t, "s_per_1k_steps", runs / "timing" / f"{name}.json", (int, float)))
+            # None: the run resumed from its final checkpoint, so it timed no steps.
+            secs = _get(t, "s_per_1k_steps", runs / "timing" / f"{name}.json", (int, float, type(None)))
+            timing[v, s] = None if secs is None else float(secs)
             ev = runs / "eval" / name
             evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv")
         for task in tasks:
