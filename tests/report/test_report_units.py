@@ -92,3 +92,22 @@ def test_report_params_errors_name_the_key(tmp_path):
         path.write_text(yaml.safe_dump(bad))
         with pytest.raises(ParamsError, match=msg.replace("[", r"\[").replace("]", r"\]")):
             load_params(path)
+
+
+def test_run_without_timed_steps_shows_a_dash(tmp_path):
+    """A train run resumed from its final checkpoint times no steps (s_per_1k_steps null)."""
+    import shutil
+
+    from report_fixture import SALIENCY, TASKS, VARIANTS
+
+    from hypertasr.report.builders import table8
+    from hypertasr.report.results import load_results
+
+    root = tmp_path / "root"
+    shutil.copytree(FIXTURE, root)
+    t = root / "runs" / "timing" / f"{VARIANTS[0]}-0.json"
+    t.write_text(json.dumps({**json.loads(t.read_text()), "s_per_1k_steps": None}))
+    table = table8(load_results(root, "fixture", TASKS, VARIANTS, (0,), SALIENCY, TASKS))
+    rows = {row[0]: row for row in table.rows()}
+    assert rows[VARIANTS[0]][4] == "–"
+    assert rows[VARIANTS[1]][4] != "–"
