@@ -174,9 +174,9 @@ class PointCloudPolicy(Policy):
         b = c["ctx"].shape[0]
         x = torch.randn(b, ACTION_DIM, device=c["ctx"].device)
         ts = ddim_timesteps(cfg.diffusion_timesteps, cfg.sampling_steps)
+        step = "ddim_step_from_sample" if cfg.diffusion_prediction == "sample" else "ddim_step"
         for t, t_prev in zip(ts, ts[1:] + [-1], strict=True):
             out = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
-            step = "ddim_step_from_sample" if cfg.diffusion_prediction == "sample" else "ddim_step"
             x = torch.cat([getattr(self.pos_noise, step)(x[:, :3], out[:, :3], t, t_prev),
                            getattr(self.rot_noise, step)(x[:, 3:], out[:, 3:], t, t_prev)], dim=-1)
         state = self._state_logits(c)
