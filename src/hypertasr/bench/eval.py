@@ -99,7 +99,9 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
     bare demo solver's seconds per keypose on the same seeds (target: within x2).  The two alternate
     ``repeats`` times (medians), so a change in the machine's load hits both alike.  The executor's
     simulation includes what the solver does not do: the scene rebuild of every reset (0.25 s) and
-    the settle steps and success check after every keypose."""
+    the settle steps and success check after every keypose.  So the solver is also timed on a
+    rebuilt scene (a ``reconfigure`` reset before each seed, as the executor's reset does): that
+    second ratio compares like with like on tasks whose demos have few keyposes."""
     from hypertasr.eval.oracle import load_demo_keyposes
     from hypertasr.eval.runner import run_jobs
     from hypertasr.pipeline.eval import OracleFactory, oracle_jobs
@@ -109,13 +111,14 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
     params = load_params()
     print(f"== executor vs bare solver: first {demos} demos per task, oracle planning+simulation per keypose "
           f"vs solver seconds per keypose (same seeds), {repeats} alternating repeats")
-    ratios = []
+    ratios, rebuilt = [], []
     for task in tasks or params.tasks:
         ds = load_demo_keyposes(Path("data/keyposes") / task, Path("data/demos") / task)[:demos]
         factory = OracleFactory(params.keyposes.image_size, {task: {d["episode"]: d["keyposes"] for d in ds}})
         jobs = oracle_jobs({task: ds}, params.eval.max_keyposes)
         env = make_env(task)
-        ex, sol, ok = [], [], 0
+        ex, sol, reb, ok = [], [], [], 0
+        n_kp = sum(len(d["keyposes"]) for d in ds)
         for _ in range(repeats):
             res = [r for jr in run_jobs(jobs, factory, 1) for r in jr.results]
             ok = sum(r.success for r in res)
@@ -123,10 +126,17 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
             t = time.perf_counter()
             for d in ds:
                 run_solver(env, task, d["seed"])
-            sol.append((time.perf_counter() - t) / sum(len(d["keyposes"]) for d in ds))
+            sol.append((time.perf_counter() - t) / n_kp)
+            t = time.perf_counter()
+            for d in ds:
+                env.reset(seed=d["seed"], options={"reconfigure": True})
+                run_solver(env, task, d["seed"])
+            reb.append((time.perf_counter() - t) / n_kp)
         env.close()
-        r = median(ex) / median(sol)
+        r, rr = median(ex) / median(sol), median(ex) / median(reb)
         ratios.append(r)
+        rebuilt.append(rr)
         print(f"{task:18s} executor {median(ex):.3f} s/keypose | solver {median(sol):.3f} s/keypose | x{r:.2f} | "
-              f"oracle {ok}/{len(ds)}")
-    print(f"executor / solver per keypose: median x{median(ratios):.2f}, max x{max(ratios):.2f} (target <= x2)")
+              f"solver on a rebuilt scene {median(reb):.3f} s/keypose | x{rr:.2f} | oracle {ok}/{len(ds)}")
+    print(f"executor / solver per keypose: median x{median(ratios):.2f}, max x{max(ratios):.2f}; against the solver "
+          f"on a rebuilt scene: median x{median(rebuilt):.2f}, max x{max(rebuilt):.2f} (target <= x2)")
