@@ -94,6 +94,19 @@ def _cpu_seconds() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
+def _solver_seconds(env, task: str, demos: list[dict], rebuild: bool) -> float:
+    """Wall seconds of the bare solver over ``demos``' seeds; with ``rebuild``, each seed first gets
+    a ``reconfigure`` reset (a rebuilt scene, as the executor's reset does)."""
+    from hypertasr.sim.solvers import run_solver
+
+    t = time.perf_counter()
+    for d in demos:
+        if rebuild:
+            env.reset(seed=d["seed"], options={"reconfigure": True})
+        run_solver(env, task, d["seed"])
+    return time.perf_counter() - t
+
+
 def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str, ...] | None = None) -> None:
     """Oracle replay of the first demos of each task: planning + simulation per keypose against the
     bare demo solver's seconds per keypose on the same seeds (target: within x2).  The two alternate
@@ -106,7 +119,6 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
     from hypertasr.eval.runner import run_jobs
     from hypertasr.pipeline.eval import OracleFactory, oracle_jobs
     from hypertasr.sim.make import make_env
-    from hypertasr.sim.solvers import run_solver
 
     params = load_params()
     print(f"== executor vs bare solver: first {demos} demos per task, oracle planning+simulation per keypose "
@@ -123,15 +135,8 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
             res = [r for jr in run_jobs(jobs, factory, 1) for r in jr.results]
             ok = sum(r.success for r in res)
             ex.append(sum(r.times["planning"] + r.times["simulation"] for r in res) / sum(r.keyposes_used for r in res))
-            t = time.perf_counter()
-            for d in ds:
-                run_solver(env, task, d["seed"])
-            sol.append((time.perf_counter() - t) / n_kp)
-            t = time.perf_counter()
-            for d in ds:
-                env.reset(seed=d["seed"], options={"reconfigure": True})
-                run_solver(env, task, d["seed"])
-            reb.append((time.perf_counter() - t) / n_kp)
+            sol.append(_solver_seconds(env, task, ds, rebuild=False) / n_kp)
+            reb.append(_solver_seconds(env, task, ds, rebuild=True) / n_kp)
         env.close()
         r, rr = median(ex) / median(sol), median(ex) / median(reb)
         ratios.append(r)
