@@ -97,7 +97,7 @@ train:
   grad_clip: 10.0
   checkpoint_every: 500
   log_every: 20
-  num_threads: 1
+  num_threads: 2
 variants:
   gnfactor:
     optimizer: lamb
