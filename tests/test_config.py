@@ -2,7 +2,6 @@
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -76,15 +75,18 @@ def test_stage_rejects_bad_input_before_work(tmp_path):
     out = tmp_path / "existing"
     out.mkdir()
     (out / "keep.txt").write_text("precious")
-    t = time.time()
-    r = subprocess.run(
-        [sys.executable, "stages/demos.py", "--task", "pick_cube", "--params", str(params), "--out", str(out)],
+    r = subprocess.run(  # -X importtime lists every module the stage imported, on stderr
+        [sys.executable, "-X", "importtime", "stages/demos.py", "--task", "pick_cube", "--params", str(params),
+         "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True,
     )
     assert r.returncode == 2
     assert "demos.per_task" in r.stderr
     assert (out / "keep.txt").read_text() == "precious"
-    assert time.time() - t < 20  # no simulator was started
+    imported = {line.rsplit("|", 1)[1].strip().split(".")[0]
+                for line in r.stderr.splitlines() if line.startswith("import time:")}
+    assert "hypertasr" in imported  # the listing works
+    assert not imported & {"sapien", "mani_skill", "mplib"}  # no simulator was even imported, let alone started
 
 
 def test_variant_override_applies():
