@@ -61,8 +61,8 @@ train:                  # shared by every variant
   grad_clip: 10.0
   checkpoint_every: 500
   log_every: 20
-  num_threads: 2           # both cores; 2 threads are bit-reproducible run to run here, but their
-                          # weights differ from 1 thread's (summation order), so the toy keeps 1
+  num_threads: 2        # both cores; 2 threads are bit-reproducible run to run here, but their
+                        # weights differ from 1 thread's (summation order), so the toy keeps 1
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
                         # Adam 1e-4), which at 1500 steps left translation unlearned, and 4000 steps
                         # for the point-cloud paradigm, which at 1500 fit the demos but never succeeded
