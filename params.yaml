@@ -84,6 +84,7 @@ model:
   diffusion_timesteps: 100
   sampling_steps: 10
   diffusion_prediction: sample
+  voxel_adapter_width: 8
   hypernet_steps: 8
   hypernet_rank: 8
 train:

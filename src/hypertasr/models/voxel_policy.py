@@ -96,7 +96,8 @@ class VoxelPerceiver(nn.Module):
         b = z.shape[0]
         pz = self.patch(z)  # (B, D, v, v, v)
         grid_shape = pz.shape[2:]
-        tok = pz.flatten(2).transpose(1, 2) + self.pos + self.prop(prop)[:, None]
+        # (B, n, D) tokens; movedim + flatten is a view for the channels-last volume
+        tok = pz.movedim(1, -1).flatten(1, -2) + self.pos + self.prop(prop)[:, None]
         ctx = torch.cat([tok, self.lang(lang)], dim=1)
         mask = torch.cat([torch.ones(tok.shape[:2], dtype=torch.bool, device=z.device),
                           lang_mask.bool()], dim=1)
@@ -104,13 +105,19 @@ class VoxelPerceiver(nn.Module):
         for layer in self.layers:
             lat = layer(lat)
         tok = self.decode(tok, lat)
-        vol = tok.transpose(1, 2).reshape(b, -1, *grid_shape)
+        vol = tok.unflatten(1, grid_shape).movedim(-1, 1)  # (B, D, v, v, v), channels-last
         return F.leaky_relu(self.unpatch(vol)), lat.mean(1)
 
 
 class VoxelPolicy(Policy):
     """See the module docstring.  ``awareness`` maps z_t to z*_t (same shape);
-    ``renderer`` (with ``backbone``) adds GNFactor's distillation loss."""
+    ``renderer`` (with ``backbone``) adds GNFactor's distillation loss.
+
+    Every volume, from the voxel grid to the heads, is kept in the
+    channels_last_3d memory format (``voxelize`` returns it, the convs keep it,
+    and the reshapes between volumes and tokens are views of it), in the
+    baseline and in HyperTASR alike: oneDNN's CPU convolutions are several times
+    faster in that format, and the shapes and values are the same."""
 
     def __init__(
         self,
@@ -148,11 +155,11 @@ class VoxelPolicy(Policy):
     def _heads(self, batch: dict[str, Tensor], zs: Tensor) -> dict[str, Tensor]:
         u, pooled = self.perceiver(zs, batch["lang_tokens"], batch["lang_mask"], proprio(batch))
         u = F.leaky_relu(self.fuse(torch.cat([u, zs], dim=1)))
-        heat = self.heatmap(u).flatten(1)  # (B, V^3)
-        feats = u.flatten(2)  # (B, Cd, V^3)
+        heat = self.heatmap(u).flatten(1)  # (B, V^3), voxel order x, y, z
+        feats = u.movedim(1, -1).flatten(1, -2)  # (B, V^3, Cd), a view of the channels-last u
         # PerAct: max-pooled features plus features pooled by the translation heatmap
-        soft = torch.einsum("bcn,bn->bc", feats, heat.softmax(-1))
-        out = self.head(torch.cat([feats.amax(-1), soft, pooled], dim=-1))
+        soft = torch.einsum("bnc,bn->bc", feats, heat.softmax(-1))
+        out = self.head(torch.cat([feats.amax(1), soft, pooled], dim=-1))
         nb = self.bins
         return {
             "translation": heat,

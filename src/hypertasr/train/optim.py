@@ -51,42 +51,50 @@ class Lamb(Optimizer):
 
     @torch.no_grad()
     def step(self, closure=None):  # noqa: D401 - torch API
+        """One LAMB step over every parameter with a gradient, as ``torch._foreach``
+        ops on the group's tensor lists (one dispatch per op for the whole group,
+        not a Python loop over tensors); the trust ratios of all tensors are
+        computed together and read back once."""
         loss = None
         if closure is not None:
             with torch.enable_grad():
                 loss = closure()
         for group in self.param_groups:
+            params = [p for p in group["params"] if p.grad is not None]
+            if not params:
+                continue
+            grads = [p.grad for p in params]
+            if any(g.is_sparse for g in grads):
+                raise RuntimeError("Lamb does not support sparse gradients")
             b1, b2 = group["betas"]
-            for p in group["params"]:
-                if p.grad is None:
-                    continue
-                g = p.grad
-                if g.is_sparse:
-                    raise RuntimeError("Lamb does not support sparse gradients")
-                state = self.state[p]
+            states = [self.state[p] for p in params]
+            for p, state in zip(params, states, strict=True):
                 if len(state) == 0:
                     state["step"] = 0
                     state["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
                     state["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
                 state["step"] += 1
-                m, v = state["exp_avg"], state["exp_avg_sq"]
-                m.mul_(b1).add_(g, alpha=1 - b1)
-                v.mul_(b2).addcmul_(g, g, value=1 - b2)
-                if group["bias_correction"]:
-                    m_hat = m / (1 - b1 ** state["step"])
-                    v_hat = v / (1 - b2 ** state["step"])
-                else:
-                    m_hat, v_hat = m, v
-                update = m_hat / (v_hat.sqrt() + group["eps"])
-                if group["weight_decay"] != 0:
-                    update = update.add(p, alpha=group["weight_decay"])
-                w_norm = torch.linalg.vector_norm(p).clamp(max=group["clamp_value"])
-                u_norm = torch.linalg.vector_norm(update)
-                if w_norm.item() == 0 or u_norm.item() == 0:
-                    trust = 1.0
-                else:
-                    trust = (w_norm / u_norm).item()
-                p.add_(update, alpha=-group["lr"] * trust)
+            m = [s["exp_avg"] for s in states]
+            v = [s["exp_avg_sq"] for s in states]
+            torch._foreach_mul_(m, b1)
+            torch._foreach_add_(m, grads, alpha=1 - b1)
+            torch._foreach_mul_(v, b2)
+            torch._foreach_addcmul_(v, grads, grads, value=1 - b2)
+            if group["bias_correction"]:
+                m_hat = torch._foreach_div(m, [1 - b1 ** s["step"] for s in states])
+                v_hat = torch._foreach_div(v, [1 - b2 ** s["step"] for s in states])
+            else:
+                m_hat, v_hat = m, v
+            denom = torch._foreach_sqrt(v_hat)
+            torch._foreach_add_(denom, group["eps"])
+            update = torch._foreach_div(m_hat, denom)
+            if group["weight_decay"] != 0:
+                torch._foreach_add_(update, params, alpha=group["weight_decay"])
+            w_norm = torch.stack(torch._foreach_norm(params)).clamp(max=group["clamp_value"])
+            u_norm = torch.stack(torch._foreach_norm(update))
+            trust = torch.where((w_norm == 0) | (u_norm == 0), torch.ones_like(w_norm), w_norm / u_norm)
+            torch._foreach_mul_(update, [-group["lr"] * t for t in trust.tolist()])
+            torch._foreach_add_(params, update)
         return loss
 
 

@@ -179,21 +179,37 @@ def _grouped(op: Callable[..., Tensor], x: Tensor, w: Tensor, **kw: object) -> T
     return y.reshape(b, -1, *y.shape[2:])
 
 
+_CHANNELS_LAST = {4: torch.channels_last, 5: torch.channels_last_3d}
+
+
+def _channels_last(x: Tensor) -> bool:
+    """Channels innermost in memory (channels_last / channels_last_3d, or a channel
+    slice of such a tensor).  A standard contiguous map has stride(1) = prod(S) > 1."""
+    return x.stride(1) == 1 and math.prod(x.shape[2:]) > 1
+
+
+def _channel_mix(mix: Tensor, x: Tensor) -> Tensor:
+    """Per-sample 1x1 channel mixing: mix (B, Cout, Cin) applied to x (B, Cin, *S)
+    -> (B, Cout, *S), in the memory format of ``x`` and without a layout copy
+    (``flatten(2)`` of a channels-last map would copy it)."""
+    if _channels_last(x):
+        y = x.movedim(1, -1).flatten(1, -2) @ mix.transpose(1, 2)  # (B, N, Cout)
+        return y.unflatten(1, x.shape[2:]).movedim(-1, 1)
+    return (mix @ x.flatten(2)).reshape(x.shape[0], -1, *x.shape[2:])
+
+
 def _conv(x: Tensor, w: Weight, dim: int, stride: int, padding: int) -> Tensor:
     """(B, Cin, S) * weight (Cout, Cin, k..), (B, Cout, Cin, k..) or low-rank -> (B, Cout, S')."""
     conv = F.conv2d if dim == 2 else F.conv3d
     if isinstance(w, LowRankWeight) and stride == 1 and all(k == 1 for k in w.base.shape[2:]):
         # a 1x1 conv is a matmul: form the small per-sample (Cout, Cin) weights
         mix = (w.left @ w.core) @ w.right.t()  # (B, Cout, Cin)
-        wb = w.base.flatten(1) + mix
-        return (wb @ x.flatten(2)).reshape(x.shape[0], -1, *x.shape[2:])
+        return _channel_mix(w.base.flatten(1) + mix, x)
     if isinstance(w, LowRankWeight):
         cout, cin, p = w.base.shape[0], w.base.shape[1], w.right.shape[1]
         filters = w.right.t().reshape(p, cin, *w.base.shape[2:])
         y = conv(x, torch.cat([w.base, filters]), stride=stride, padding=padding)
-        mix = w.left @ w.core  # (B, Cout, p)
-        low = mix @ y[:, cout:].flatten(2)
-        return y[:, :cout] + low.reshape(low.shape[0], cout, *y.shape[2:])
+        return y[:, :cout] + _channel_mix(w.left @ w.core, y[:, cout:])  # mix (B, Cout, p)
     if not _batched(w, dim + 2):
         return conv(x, w, stride=stride, padding=padding)
     return _grouped(conv, x, w.reshape(-1, *w.shape[2:]), stride=stride, padding=padding)
@@ -211,7 +227,7 @@ def _conv_t(x: Tensor, w: Weight, dim: int, out_size: tuple[int, ...]) -> Tensor
         # rows are input channels here: convT(x, U D V^T) = convT((U D)^T x, V^T)
         cout, p = w.base.shape[1], w.right.shape[1]
         mix = (w.left @ w.core).transpose(1, 2)  # (B, p, Cin)
-        z = (mix @ x.flatten(2)).reshape(x.shape[0], p, *x.shape[2:])
+        z = _channel_mix(mix, x)
         filters = w.right.t().reshape(p, cout, *w.base.shape[2:])
         return conv_t(torch.cat([x, z], dim=1), torch.cat([w.base, filters]), **kw)
     if not _batched(w, dim + 2):
@@ -220,7 +236,15 @@ def _conv_t(x: Tensor, w: Weight, dim: int, out_size: tuple[int, ...]) -> Tensor
 
 
 def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:
-    """InstanceNorm with a shared (C,) or per-sample (B, C) affine, then LeakyReLU."""
+    """InstanceNorm with a shared (C,) or per-sample (B, C) affine, then LeakyReLU.
+
+    The output has the memory format of ``x``.  A channels-last map is normalised
+    in the standard layout and copied back: on CPU that round trip, forward and
+    backward, is 1.4 to 3.6x faster than ``group_norm`` with one group per
+    channel (the only channels-last kernel with these statistics) at the
+    adapter's sizes, 8 x (16 @ 20^3 .. 64 @ 5^3)."""
+    if _channels_last(x):
+        return _norm_act(x.contiguous(), gain, shift).contiguous(memory_format=_CHANNELS_LAST[x.dim()])
     if gain.dim() == 2:
         b, c = x.shape[:2]
         y = F.instance_norm(x.reshape(1, b * c, *x.shape[2:]), weight=gain.reshape(-1),
