@@ -151,3 +151,40 @@ def test_low_rank_weight_materialize():
     for b in range(4):
         assert torch.allclose(w[b].reshape(5, 27), base.reshape(5, 27) + left @ core[b] @ right.T,
                               atol=1e-5)
+
+
+@pytest.mark.parametrize("dim,generate_decoder", [(2, False), (3, False), (3, True)])
+def test_channels_last_input_gives_the_same_map(dim: int, generate_decoder: bool):
+    # the voxel paradigm feeds channels_last_3d volumes: same values and gradients
+    # as the standard layout, and the output keeps the input's memory format
+    fmt = torch.channels_last if dim == 2 else torch.channels_last_3d
+    a = make_adapter(dim, 6, 4, generate_decoder, step_init=0.5)
+    x = torch.randn(B, 6, *([11] * dim))
+    g = torch.randn_like(x)
+    out, grads = {}, {}
+    for name, xin in (("std", x.clone()), ("last", x.contiguous(memory_format=fmt))):
+        xin.requires_grad_(True)
+        a.zero_grad(set_to_none=True)
+        y = a(xin, cond_batch())
+        (y * g).sum().backward()
+        out[name], grads[name] = y, (xin.grad, a.theta0["enc0_conv3"].grad.clone())
+    assert torch.allclose(out["last"], out["std"], atol=1e-5)
+    for got, want in zip(grads["last"], grads["std"], strict=True):
+        assert torch.allclose(got, want, atol=1e-4)
+    # the UNet itself keeps the layout (the 1x1 projections around it may not:
+    # torch picks their kernel, and so their output layout, by thread count)
+    h = a.in_proj(x).contiguous(memory_format=fmt)
+    params = {**a.static_params(), **a.generate(cond_batch())}
+    y = unet_forward(h, params, a.layout)
+    assert y.is_contiguous(memory_format=fmt) and not y.is_contiguous()
+
+
+def test_contiguous_input_runs_the_standard_layout_ops_bit_identically():
+    # the 2D (point-cloud) adapter sees contiguous maps; its results must not
+    # depend on the channels-last code paths (trained weights stay reproducible)
+    a = make_adapter(2, 6, 4, step_init=0.5)
+    x = torch.randn(B, 6, 12, 12)
+    params = {**a.static_params(), **a.generate(cond_batch())}
+    y = unet_forward(a.in_proj(x), params, a.layout)
+    assert y.is_contiguous()
+    assert torch.equal(a(x, cond_batch()), a.out_proj(y))

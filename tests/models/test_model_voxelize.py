@@ -25,6 +25,8 @@ def test_voxelize_by_hand():
     valid = torch.tensor([ok0, ok1])[:, None]
     g = voxelize(points, rgb, valid, BOUNDS, 2)
     assert g.shape == (2, 10, 2, 2, 2)
+    # channels innermost in memory (channels_last_3d), for oneDNN's fast 3D convs
+    assert g.is_contiguous(memory_format=torch.channels_last_3d)
     # voxel (0,0,0) of sample 0: points 0 and 1
     assert torch.allclose(g[0, :7, 0, 0, 0], torch.tensor([0.5, 0.5, 0.0, 0.15, 0.2, 0.25, 1.0]))
     # voxel (1,0,1): point 2; voxel (1,1,1): point 3 on the upper bound

@@ -61,6 +61,27 @@ def test_lamb_skips_params_without_grad_and_rejects_bad_args():
         Lamb([a], lr=0.0)
 
 
+def test_lamb_trust_ratio_is_per_tensor():
+    # layer-wise: each tensor's step is scaled by its own ||p|| / ||u||, in one step
+    # over several tensors of different shapes (the foreach path batches them)
+    torch.manual_seed(0)
+    ps = [torch.nn.Parameter(torch.randn(*s, dtype=torch.float64)) for s in [(3,), (2, 4), (2, 1, 3)]]
+    ps[1].data.mul_(100.0)  # ||p|| > 10: clamped
+    grads = [torch.randn_like(p) for p in ps]
+    ref = []
+    for p, g in zip(ps, grads, strict=True):
+        m, v = 0.1 * g, 0.001 * g * g
+        u = m / (v.sqrt() + 1e-6) + 0.01 * p.detach()
+        trust = min(p.detach().norm().item(), 10.0) / u.norm().item()
+        ref.append(p.detach() - 0.05 * trust * u)
+    opt = Lamb(ps, lr=0.05, weight_decay=0.01)
+    for p, g in zip(ps, grads, strict=True):
+        p.grad = g
+    opt.step()
+    for p, want in zip(ps, ref, strict=True):
+        assert torch.allclose(p.detach(), want, atol=1e-12, rtol=0)
+
+
 @pytest.mark.parametrize("name,cls", [("adam", torch.optim.Adam), ("adamw", torch.optim.AdamW), ("lamb", Lamb)])
 def test_build_optimizer(name, cls):
     p = torch.nn.Parameter(torch.ones(3))

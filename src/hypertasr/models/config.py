@@ -86,7 +86,10 @@ class ModelConfig:
 
     # --- HyperTASR --------------------------------------------------------------
     voxel_adapter_width: int = 16
-    """UNet base width of the 3D adapter; 1x1 projections map z_t to it if different."""
+    """UNet base width of the 3D adapter; 1x1 projections map z_t to it if different.
+    The default profile sets 8: at V = 20 most of the adapter's cost is at full
+    resolution and grows with the width, and at 16 the adapter (with its
+    hypernetwork) cost more per step than a third of the whole GNFactor baseline."""
     pc_adapter_width: int = 16
     """UNet base width of the 2D adapter on backbone features."""
     cond_dim: int = 64
