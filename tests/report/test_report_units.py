@@ -25,6 +25,9 @@ def test_bold_best_ties_and_direction():
     cells = bold_best([Cell(50.04), Cell(50.0), Cell(20.0)])
     assert [c.bold for c in cells] == [True, True, False]  # equal as printed
     assert [c.bold for c in bold_best([Cell(3.0), Cell(2.0)], higher_is_better=False)] == [False, True]
+    # an all-way tie (every variant at 0.0 on a task) has no best: nothing bold
+    assert [c.bold for c in bold_best([Cell(0.0), Cell(0.0), Cell(0.04)])] == [False, False, False]
+    assert [c.bold for c in bold_best([Cell(0.0), Cell(None), Cell(1.0)])] == [False, False, True]
 
 
 def _claim(kind):

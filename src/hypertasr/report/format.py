@@ -58,10 +58,13 @@ def render(cell: object, fmt: str) -> str:
 
 
 def bold_best(cells: Sequence[Cell], higher_is_better: bool = True) -> list[Cell]:
-    """Bold every cell whose shown value equals the best shown value (ties all bold, as printed)."""
+    """Bold every cell whose shown value equals the best shown value (ties all bold, as printed).
+
+    Nothing is bold where every shown value is the same (say 0.0 for every variant
+    on a task nobody solves): there is no best to point at."""
     shown = [None if c.value is None or math.isnan(c.value) else round(c.value, c.digits) for c in cells]
     valid = [s for s in shown if s is not None]
-    if not valid:
+    if len(set(valid)) < 2:
         return list(cells)
     best = max(valid) if higher_is_better else min(valid)
     return [replace(c, bold=s is not None and s == best) for c, s in zip(cells, shown, strict=True)]
