@@ -117,7 +117,7 @@ def voxelize(
     coords = torch.stack([gi, gj, gk], dim=-1).expand(b, v, v, v, 3)
     grid = torch.cat([mean, occ, coords], dim=-1)  # (B, V, V, V, 10)
     # (B, 10, V, V, V) in channels_last_3d memory format: the permute is a view of
-    # the channels-innermost buffer built above.  oneDNN's 3D convolutions run 1.1
-    # to 6x faster in that format on CPU (``make bench`` has the per-layer figures),
-    # and every conv of the voxel paradigm keeps the format of its input.
+    # the channels-innermost buffer built above.  oneDNN's 3D convolutions ran 1.1
+    # to 6x faster in that format on the 2-core CPU (fwd + bwd of this model's conv
+    # shapes, measured once by hand), and every conv keeps the format of its input.
     return grid.permute(0, 4, 1, 2, 3).contiguous(memory_format=torch.channels_last_3d)

@@ -240,7 +240,7 @@ def _norm_act(x: Tensor, gain: Tensor, shift: Tensor) -> Tensor:
 
     The output has the memory format of ``x``.  A channels-last map is normalised
     in the standard layout and copied back: on CPU that round trip, forward and
-    backward, is 1.4 to 3.6x faster than ``group_norm`` with one group per
+    backward, was 1.5 to 3.6x faster than ``group_norm`` with one group per
     channel (the only channels-last kernel with these statistics) at the
     adapter's sizes, 8 x (16 @ 20^3 .. 64 @ 5^3)."""
     if _channels_last(x):
