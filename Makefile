@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: setup repro test test-fast bench doctor lint profile golden
+.PHONY: setup repro test test-fast bench doctor lint profile golden lock
 
 setup:
 	@bash scripts/setup.sh
@@ -33,3 +33,6 @@ lint: setup
 
 golden: setup
 	UPDATE_GOLDEN=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/e2e -s
+
+lock:
+	@bash scripts/lock.sh

@@ -2,21 +2,37 @@
 # modules it imports, its data, and exactly the params keys it reads.  The
 # environment settings that change results (thread counts, CPU instruction
 # set, llvmpipe vector width) are part of each cmd so they enter dvc.lock.
+vars:
+  # Every setting that changes results between x86-64 hosts of one class, pinned for every
+  # stage (docs/determinism.md says why each one is here).
+  - pins: >-
+      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 OPENBLAS_CORETYPE=Haswell
+      ATEN_CPU_CAPABILITY=avx2 ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE
+      NPY_DISABLE_CPU_FEATURES="AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
+      LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256 PYTHONHASHSEED=0
 stages:
   demos:
     foreach: ${tasks}
     do:
-      cmd: >-
-        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
-        PYTHONHASHSEED=0 python stages/demos.py --task ${item}
+      cmd: ${pins} python stages/demos.py --task ${item}
       deps:
         - stages/demos.py
-        - src/hypertasr/sim
-        - src/hypertasr/data/demos.py
+        - src/hypertasr/__init__.py
         - src/hypertasr/config.py
-        - src/hypertasr/stage.py
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/demos.py
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/images.py
+        - src/hypertasr/encoders/io.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/eval/__init__.py
+        - src/hypertasr/eval/seeds.py
         - src/hypertasr/io.py
+        - src/hypertasr/models
+        - src/hypertasr/sim
+        - src/hypertasr/stage.py
+        - src/hypertasr/train
       params:
         - profile
         - demos
@@ -25,37 +41,64 @@ stages:
   keyposes:
     foreach: ${tasks}
     do:
-      cmd: >-
-        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
-        PYTHONHASHSEED=0 python stages/keyposes.py --task ${item}
+      cmd: ${pins} python stages/keyposes.py --task ${item}
       deps:
         - stages/keyposes.py
         - data/demos/${item}
-        - src/hypertasr/sim
-        - src/hypertasr/data/keyposes.py
-        - src/hypertasr/data/keyframes.py
-        - src/hypertasr/data/trajectories.py
-        - src/hypertasr/geometry.py
+        - src/hypertasr/__init__.py
         - src/hypertasr/config.py
-        - src/hypertasr/stage.py
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/keyframes.py
+        - src/hypertasr/data/keyposes.py
+        - src/hypertasr/data/trajectories.py
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/images.py
+        - src/hypertasr/encoders/io.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/eval/__init__.py
+        - src/hypertasr/eval/seeds.py
+        - src/hypertasr/geometry.py
         - src/hypertasr/io.py
+        - src/hypertasr/models
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/colors.py
+        - src/hypertasr/sim/make.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/sim/tasks
+        - src/hypertasr/stage.py
+        - src/hypertasr/train
       params:
         - profile
         - keyposes
       outs:
         - data/keyposes/${item}
   dataset:
-    cmd: >-
-      env OMP_NUM_THREADS=1 PYTHONHASHSEED=0 python stages/dataset.py
+    cmd: ${pins} python stages/dataset.py
     deps:
       - stages/dataset.py
       - data/keyposes
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/data/__init__.py
       - src/hypertasr/data/composition.py
-      - src/hypertasr/report/tables.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/encoders/io.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/report/__init__.py
       - src/hypertasr/report/format.py
+      - src/hypertasr/report/tables.py
+      - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
-      - src/hypertasr/sim/tasks
+      - src/hypertasr/stage.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -67,16 +110,22 @@ stages:
       - reports/tables/dataset.tex:
           cache: false
   language:
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 HF_HUB_OFFLINE=1
-      TRANSFORMERS_OFFLINE=1 python stages/language.py
+    cmd: ${pins} HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1 python stages/language.py
     deps:
       - stages/language.py
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/encoders
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
       - src/hypertasr/pipeline/encoders.py
-      - src/hypertasr/encoders/language.py
-      - src/hypertasr/sim/tasks
-      - src/hypertasr/sim/base.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -84,16 +133,22 @@ stages:
     outs:
       - data/language
   progress_encoder:
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 python stages/progress_encoder.py
+    cmd: ${pins} python stages/progress_encoder.py
     deps:
       - stages/progress_encoder.py
       - data/keyposes
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/encoders
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
       - src/hypertasr/pipeline/encoders.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/encoders/io.py
-      - src/hypertasr/encoders/images.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/stage.py
       - src/hypertasr/train
     params:
       - profile
@@ -103,16 +158,22 @@ stages:
     outs:
       - data/encoders/progress_encoder
   backbone:
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0 python stages/backbone.py
+    cmd: ${pins} python stages/backbone.py
     deps:
       - stages/backbone.py
       - data/keyposes
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/encoders
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
       - src/hypertasr/pipeline/encoders.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/io.py
-      - src/hypertasr/encoders/images.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/stage.py
       - src/hypertasr/train
     params:
       - profile
@@ -125,21 +186,28 @@ stages:
     matrix:
       variant: ${train_runs.variants}
       seed: ${train_runs.seeds}
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0
-      python stages/train.py --variant ${item.variant} --seed ${item.seed}
+    cmd: ${pins} python stages/train.py --variant ${item.variant} --seed ${item.seed}
     deps:
       - stages/train.py
       - data/keyposes
       - data/language
       - data/encoders/backbone
       - data/encoders/progress_encoder
-      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
-      - src/hypertasr/models
-      - src/hypertasr/train
       - src/hypertasr/encoders
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -156,21 +224,32 @@ stages:
   oracle:
     # The executor's own score: every demo's ground-truth keyposes replayed on its seed
     # (keypose budget max(eval.max_keyposes, the demo's keyposes)); >= 95% per task.
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
-      PYTHONHASHSEED=0 python stages/oracle.py
+    cmd: ${pins} python stages/oracle.py
     deps:
       - stages/oracle.py
       - data/demos
       - data/keyposes
-      - src/hypertasr/eval
-      - src/hypertasr/pipeline/eval.py
-      - src/hypertasr/sim
-      - src/hypertasr/geometry.py
+      - src/hypertasr/__init__.py
       - src/hypertasr/config.py
-      - src/hypertasr/stage.py
+      - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/encoders
+      - src/hypertasr/eval
+      - src/hypertasr/geometry.py
       - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/pipeline/eval.py
+      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/base.py
+      - src/hypertasr/sim/colors.py
+      - src/hypertasr/sim/make.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/sim/tasks
+      - src/hypertasr/stage.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -184,29 +263,34 @@ stages:
     matrix:
       variant: ${train_runs.variants}
       seed: ${train_runs.seeds}
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-      ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE LP_NUM_THREADS=1 LP_NATIVE_VECTOR_WIDTH=256
-      PYTHONHASHSEED=0 python stages/eval.py --variant ${item.variant} --seed ${item.seed}
+    cmd: ${pins} python stages/eval.py --variant ${item.variant} --seed ${item.seed}
     deps:
       - stages/eval.py
       - runs/train/${item.variant}-${item.seed}
       - data/language
       - data/encoders/backbone
       - data/encoders/progress_encoder
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config.py
+      - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/encoders
       - src/hypertasr/eval
+      - src/hypertasr/geometry.py
+      - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/encoders.py
       - src/hypertasr/pipeline/eval.py
       - src/hypertasr/pipeline/train.py
-      - src/hypertasr/pipeline/encoders.py
-      - src/hypertasr/data/dataset.py
-      - src/hypertasr/models
-      - src/hypertasr/train
-      - src/hypertasr/encoders
-      - src/hypertasr/sim
-      - src/hypertasr/geometry.py
-      - src/hypertasr/config.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/base.py
+      - src/hypertasr/sim/colors.py
+      - src/hypertasr/sim/make.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/sim/tasks
       - src/hypertasr/stage.py
-      - src/hypertasr/io.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -224,10 +308,7 @@ stages:
     # Attention maps (paper Figure 3) of the variants the report shows.
     foreach: ${report.saliency_variants}
     do:
-      cmd: >-
-        env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 ATEN_CPU_CAPABILITY=avx2
-        ONEDNN_MAX_CPU_ISA=AVX2 MKL_CBWR=COMPATIBLE PYTHONHASHSEED=0
-        python stages/saliency.py --variant ${item}
+      cmd: ${pins} python stages/saliency.py --variant ${item}
       deps:
         - stages/saliency.py
         - runs/train/${item}-${report.saliency_seed}
@@ -235,16 +316,24 @@ stages:
         - data/language
         - data/encoders/backbone
         - data/encoders/progress_encoder
-        - src/hypertasr/report/saliency.py
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config.py
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/dataset.py
+        - src/hypertasr/encoders
+        - src/hypertasr/eval/__init__.py
+        - src/hypertasr/eval/seeds.py
+        - src/hypertasr/io.py
+        - src/hypertasr/models
+        - src/hypertasr/pipeline/__init__.py
         - src/hypertasr/pipeline/saliency.py
         - src/hypertasr/pipeline/train.py
-        - src/hypertasr/data/dataset.py
-        - src/hypertasr/models
-        - src/hypertasr/train
-        - src/hypertasr/encoders
-        - src/hypertasr/config.py
+        - src/hypertasr/report/__init__.py
+        - src/hypertasr/report/saliency.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/registry.py
         - src/hypertasr/stage.py
-        - src/hypertasr/io.py
+        - src/hypertasr/train
       params:
         - profile
         - tasks
@@ -261,9 +350,7 @@ stages:
   report:
     # Reads every run of train_runs (train metrics and curves, runs/timing/<run>.json,
     # runs/eval/<run>/), the oracle, the attention maps and the dataset table.
-    cmd: >-
-      env OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONHASHSEED=0 MPLBACKEND=Agg
-      python stages/report.py
+    cmd: ${pins} MPLBACKEND=Agg python stages/report.py
     deps:
       - stages/report.py
       - runs/train
@@ -272,12 +359,33 @@ stages:
       - runs/oracle
       - runs/saliency
       - reports/tables/dataset.md
-      - src/hypertasr/report
-      - src/hypertasr/pipeline/report.py
-      - src/hypertasr/models/variants.py
+      - src/hypertasr/__init__.py
       - src/hypertasr/config.py
-      - src/hypertasr/stage.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/encoders/io.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/seeds.py
       - src/hypertasr/io.py
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/report.py
+      - src/hypertasr/report/__init__.py
+      - src/hypertasr/report/assemble.py
+      - src/hypertasr/report/builders.py
+      - src/hypertasr/report/claims.py
+      - src/hypertasr/report/figures.py
+      - src/hypertasr/report/format.py
+      - src/hypertasr/report/page.py
+      - src/hypertasr/report/paper.py
+      - src/hypertasr/report/results.py
+      - src/hypertasr/report/tables.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/stage.py
+      - src/hypertasr/train
     params:
       - profile
       - tasks

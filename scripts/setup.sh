@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent set-up: apt packages for software Vulkan, a virtual environment,
-# torch first, then the pinned project.  Quick when everything is in place.
+# torch first, then every package at the version requirements.lock names, then the
+# project itself (no dependency resolution).  Quick when everything is in place.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,14 +40,16 @@ if [ ! -x "$VENV/bin/python" ]; then
   $PY -m venv "$VENV"
 fi
 
-hash_inputs=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
+hash_inputs=$(cat pyproject.toml requirements.lock scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$hash_inputs" ]; then
   exit 0
 fi
 echo "[setup] installing python packages"
 "$VENV/bin/pip" install -q --upgrade "pip<25" wheel
-# torch first, so nothing pulls a CUDA build.
-"$VENV/bin/pip" install -q torch==2.13.0
-"$VENV/bin/pip" install -q -e ".[dev]"
+# torch first, so nothing pulls a CUDA build; then the lock, then the project without resolving.
+"$VENV/bin/pip" install -q "$(grep -E '^torch==' requirements.lock)"
+"$VENV/bin/pip" install -q -r requirements.lock
+"$VENV/bin/pip" install -q --no-deps -e .
+"$VENV/bin/pip" check
 echo "$hash_inputs" > "$STAMP"
 echo "[setup] done"

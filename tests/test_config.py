@@ -112,3 +112,36 @@ def test_stage_rejects_task_not_in_params(tmp_path):
 def test_stage_help(script):
     r = subprocess.run([sys.executable, f"stages/{script}", "--help"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0 and "--params" in r.stdout
+
+
+def test_invalid_yaml_names_file_line_and_column(tmp_path):
+    p = tmp_path / "params.yaml"
+    p.write_text("profile: toy\ndemos:\n  per_task: [1, 2\n")
+    with pytest.raises(ParamsError, match=r"params file '.*params.yaml' is not valid YAML: line \d+, column \d+"):
+        load_params(p)
+    r = subprocess.run([sys.executable, "stages/demos.py", "--task", "pick_cube", "--params", str(p)],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2, r.stderr
+    assert "not valid YAML: line" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.sim
+def test_corrupt_trajectory_is_one_line_exit_2(tmp_path):
+    """A garbage trajectory.h5 stops keyposes@ with one line naming the file; outputs untouched."""
+    params = _write(tmp_path)
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    (demos / "trajectory.h5").write_bytes(b"\x89HDF\r\n\x1a\n" + b"garbage" * 10)
+    (demos / "episodes.json").write_text('{"task": "pick_cube", "demos": 1, "episodes": [{"episode_id": 0, '
+                                         '"seed": 10000000, "variation": 0, "instruction": "x", "steps": 10, '
+                                         '"planner_targets": []}], "skipped": []}\n')
+    out = tmp_path / "keyposes"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    r = subprocess.run([sys.executable, "stages/keyposes.py", "--task", "pick_cube", "--params", str(params),
+                        "--demos", str(demos), "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2, r.stderr[-2000:]
+    err = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert len(err) == 1 and "trajectory.h5" in err[0] and "Traceback" not in r.stderr
+    assert (out / "keep.txt").read_text() == "precious"

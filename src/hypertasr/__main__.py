@@ -1,4 +1,4 @@
-"""`python -m hypertasr {doctor, profile NAME, validate}`."""
+"""`python -m hypertasr {doctor, profile NAME, validate, demo-diff A B}`."""
 
 from __future__ import annotations
 
@@ -14,11 +14,23 @@ def main(argv: list[str] | None = None) -> int:
     pp.add_argument("name")
     pv = sub.add_parser("validate", help="validate a params file")
     pv.add_argument("path", nargs="?", default="params.yaml")
+    pd = sub.add_parser("demo-diff", help="first step at which two demo folders' env states differ")
+    pd.add_argument("a", help="a data/demos/<task> folder")
+    pd.add_argument("b", help="another one, of the same task and params")
     args = p.parse_args(argv)
     if args.cmd == "doctor":
         from hypertasr.doctor import doctor
 
         return doctor()
+    if args.cmd == "demo-diff":
+        from hypertasr.data.demo_diff import main as demo_diff
+        from hypertasr.data.trajectories import TrajectoryError
+
+        try:
+            return demo_diff(args.a, args.b)
+        except TrajectoryError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     from hypertasr.config import ParamsError, load_params
     from hypertasr.profiles import write_params
 

@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import yaml
 
+from hypertasr.errors import InputError
+
 if TYPE_CHECKING:
     from hypertasr.encoders.backbone import BackboneConfig
     from hypertasr.encoders.vae import VAEConfig
@@ -28,7 +30,7 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 
 
-class ParamsError(ValueError):
+class ParamsError(InputError, ValueError):
     """A params file that does not fit the schema.  The message names the key."""
 
 
@@ -384,7 +386,13 @@ def load_params(path: str | Path = "params.yaml") -> Params:
     path = Path(path)
     if not path.is_file():
         raise ParamsError(f"params file '{path}' does not exist")
-    data = yaml.safe_load(path.read_text()) or {}
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f": line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None)
+        raise ParamsError(f"params file '{path}' is not valid YAML{where}" + (f" ({problem})" if problem else "")) from None
     _check(isinstance(data, Mapping), "<root>", "params file must be a mapping")
     return from_dict(Params, data)
 

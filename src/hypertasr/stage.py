@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from collections.abc import Callable
 
 from hypertasr.config import Params, ParamsError, load_params
+from hypertasr.errors import InputError
 
 
 def parser(description: str) -> argparse.ArgumentParser:
@@ -34,3 +36,13 @@ def load(args: argparse.Namespace, task: str | None = None, variant: str | None 
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from exc
     return params
+
+
+def run(main: Callable[[], None]) -> None:
+    """Run a stage's ``main``; bad input (any ``InputError``: params, a task, a corrupt demo file)
+    becomes one line on stderr and exit status 2 instead of a traceback."""
+    try:
+        main()
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -10,7 +10,11 @@ stage of each kind (RERUN, the most complex variant of each paradigm), which
 keeps CI time down.  On another platform class, where the golden comparison is
 skipped, the second run reruns the whole DAG.
 
-Regenerate the golden file on purpose with `make golden` and say why in the commit.
+The golden file keeps one entry per platform class, each with the host it was made on (CPU
+vendor and model, the package lock's hash). When hashes differ, the failure names the first
+differing stage in DAG order (and, for demos@/keyposes@, the differing files) and which host items
+differ from the golden's. Regenerate this class's entry on purpose with `make golden` and say why
+in the commit.
 """
 
 import json
@@ -21,8 +25,21 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
-from hypertasr.golden import diff_hashes, platform_class, stage_hashes
+from hypertasr.golden import (
+    dag_order,
+    diff_hashes,
+    entry_for,
+    file_hashes,
+    first_difference,
+    host_differences,
+    host_record,
+    load_golden,
+    platform_class,
+    stage_hashes,
+    write_golden,
+)
 
 pytestmark = [pytest.mark.e2e, pytest.mark.sim]
 
@@ -42,7 +59,7 @@ def _golden_applies() -> bool:
     platform class."""
     if os.environ.get("UPDATE_GOLDEN") == "1":
         return True
-    return GOLDEN.is_file() and json.loads(GOLDEN.read_text())["platform"] == platform_class()
+    return GOLDEN.is_file() and entry_for(load_golden(GOLDEN), platform_class()) is not None
 
 
 def _copy_repo(dst: Path) -> None:
@@ -77,6 +94,7 @@ def toy_runs(tmp_path_factory):
     _run([sys.executable, "-m", "hypertasr", "profile", "toy"], work, env)
     _run(["dvc", "repro"], work, env)
     first = stage_hashes(work / "dvc.lock")
+    first_files = file_hashes(work, first)
     if _golden_applies():
         missing = [st for st in RERUN if st not in first]
         assert not missing, f"RERUN names stages the DAG does not have: {missing}"
@@ -84,31 +102,42 @@ def toy_runs(tmp_path_factory):
     else:
         _run(["dvc", "repro", "--force"], work, env)
     second = stage_hashes(work / "dvc.lock")
-    return work, first, second
+    return work, first, second, first_files
 
 
 def test_second_run_identical(toy_runs):
-    _, first, second = toy_runs
+    _, first, second, _ = toy_runs
     assert first, "dvc.lock lists no stages"
     assert not diff_hashes(first, second), "\n".join(diff_hashes(first, second))
 
 
 def test_matches_golden(toy_runs):
-    _, first, _ = toy_runs
-    if os.environ.get("UPDATE_GOLDEN") == "1":
-        GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-        GOLDEN.write_text(json.dumps({"platform": platform_class(), "stages": first}, indent=2, sort_keys=True) + "\n")
-    golden = json.loads(GOLDEN.read_text())
+    work, first, _, first_files = toy_runs
     here = platform_class()
-    if golden["platform"] != here:
+    if os.environ.get("UPDATE_GOLDEN") == "1":
+        write_golden(GOLDEN, {"platform": here, "host": host_record(ROOT), "stages": first,
+                              "files": first_files})
+    entries = load_golden(GOLDEN)
+    golden = entry_for(entries, here)
+    if golden is None:
         # Run-to-run identity is still checked above; say loudly what is not compared.
-        print(f"\nSKIPPED cross-machine comparison: golden platform {golden['platform']} != this machine {here}")
-        pytest.skip(f"golden hashes were made on {golden['platform']}, this machine is {here}")
+        made = "; ".join(f"{e['platform']} on {e['host']['cpu_model']}" for e in entries)
+        print(f"\nSKIPPED cross-machine comparison: no golden entry for this platform class {here} "
+              f"(entries: {made})")
+        pytest.skip(f"no golden hashes for platform class {here}; golden entries: {made}")
     problems = diff_hashes(golden["stages"], first)
-    assert not problems, "stage hashes differ from tests/golden/toy_hashes.json:\n" + "\n".join(problems)
+    if problems:
+        tasks = yaml.safe_load((work / "params.yaml").read_text())["tasks"]
+        order = dag_order(work / "dvc.yaml", sorted(set(golden["stages"]) | set(first)), tasks)
+        suspects = host_differences(golden["host"], host_record(ROOT)) or ["none: same CPU model and lock"]
+        raise AssertionError(
+            "stage hashes differ from tests/golden/toy_hashes.json\n"
+            + first_difference(golden, first, first_files, order) + "\n"
+            + "host items that differ from the golden's: " + "; ".join(suspects) + "\n"
+            + "\n".join(problems))
 
 
 def test_profile_recorded(toy_runs):
-    work, _, _ = toy_runs
+    work, _, _, _ = toy_runs
     meta = json.loads(next((work / "data" / "keyposes").glob("*/meta.json")).read_text())
     assert meta["profile"] == "toy"

@@ -8,12 +8,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from hypertasr.errors import InputError
+
 PANDA_DOF = 9
 ARM_DOF = 7
 ROOT_STATE = 13  # root pose (7) + linear (3) and angular (3) velocity
 
 
-class TrajectoryError(RuntimeError):
+class TrajectoryError(InputError, RuntimeError):
     """A trajectory file that is missing, truncated or corrupt."""
 
 
