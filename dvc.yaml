@@ -19,6 +19,7 @@ stages:
         - stages/demos.py
         - src/hypertasr/__init__.py
         - src/hypertasr/config.py
+        - src/hypertasr/errors.py
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/demos.py
         - src/hypertasr/encoders/__init__.py
@@ -47,6 +48,7 @@ stages:
         - data/demos/${item}
         - src/hypertasr/__init__.py
         - src/hypertasr/config.py
+        - src/hypertasr/errors.py
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/keyframes.py
         - src/hypertasr/data/keyposes.py
@@ -81,6 +83,7 @@ stages:
       - data/keyposes
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/composition.py
       - src/hypertasr/encoders/__init__.py
@@ -115,6 +118,7 @@ stages:
       - stages/language.py
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/encoders
       - src/hypertasr/eval/__init__.py
       - src/hypertasr/eval/seeds.py
@@ -139,6 +143,7 @@ stages:
       - data/keyposes
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/encoders
       - src/hypertasr/eval/__init__.py
       - src/hypertasr/eval/seeds.py
@@ -164,6 +169,7 @@ stages:
       - data/keyposes
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/encoders
       - src/hypertasr/eval/__init__.py
       - src/hypertasr/eval/seeds.py
@@ -195,6 +201,7 @@ stages:
       - data/encoders/progress_encoder
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders
@@ -231,6 +238,7 @@ stages:
       - data/keyposes
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders
@@ -272,6 +280,7 @@ stages:
       - data/encoders/progress_encoder
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders
@@ -318,6 +327,7 @@ stages:
         - data/encoders/progress_encoder
         - src/hypertasr/__init__.py
         - src/hypertasr/config.py
+        - src/hypertasr/errors.py
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/dataset.py
         - src/hypertasr/encoders
@@ -361,6 +371,7 @@ stages:
       - reports/tables/dataset.md
       - src/hypertasr/__init__.py
       - src/hypertasr/config.py
+      - src/hypertasr/errors.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
       - src/hypertasr/encoders/images.py

@@ -89,15 +89,18 @@ def platform_class() -> dict[str, str | int]:
     """What must match for golden hashes to be comparable.
 
     The stage commands pin torch to AVX2 kernels (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA), MKL to
-    its reproducible mode, OpenBLAS to its Haswell kernels, numpy to its AVX2 loops, llvmpipe to
-    256-bit vectors and every thread count to 1; PhysX runs without the contact code that uses
-    approximate reciprocals (hypertasr.sim.make.SCENE_CONFIG).  So every x86-64 machine with AVX2
-    is expected to agree, whatever its vendor or model; a machine without AVX2 is another class.
+    one code path (MKL_CBWR), OpenBLAS to its Haswell kernels, numpy to its AVX2 loops, llvmpipe to
+    256-bit vectors and every thread count to 1, and PhysX runs without the contact code that uses
+    approximate reciprocals (hypertasr.sim.make.SCENE_CONFIG). What no setting reaches is torch's
+    float unary ops (sqrt, log, atan, ...), which call MKL's vector maths library: its kernels use
+    ``rsqrtps``/``rcpps``, whose bits differ between CPU vendors. So the class carries the vendor,
+    and x86-64 machines with AVX2 of one vendor are expected to agree whatever their model.
     docs/determinism.md has the evidence for each pin.
     """
     isa = "avx2" if "avx2" in cpu_flags() else "pre-avx2"
     return {"machine": platform.machine(), "isa": isa, "threads": 1,
-            "llvmpipe_vector_width": int(os.environ.get("LP_NATIVE_VECTOR_WIDTH", "256"))}
+            "llvmpipe_vector_width": int(os.environ.get("LP_NATIVE_VECTOR_WIDTH", "256")),
+            "cpu_vendor": cpu_info().get("vendor_id", "unknown")}
 
 
 def lock_hash(root: str | Path) -> str:
