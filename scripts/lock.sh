@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3.11}
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+had_build=$([ -e build ] && echo 1 || true)
+trap 'rm -rf "$tmp"; [ -n "$had_build" ] || rm -rf build' EXIT  # pip's in-tree build folder
 echo "[lock] resolving in a fresh venv ($tmp)"
 $PY -m venv "$tmp/venv"
 "$tmp/venv/bin/pip" install -q --upgrade "pip<25" wheel

@@ -90,12 +90,11 @@ def platform_class() -> dict[str, str | int]:
 
     The stage commands pin torch to AVX2 kernels (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA), MKL to
     one code path (MKL_CBWR), OpenBLAS to its Haswell kernels, numpy to its AVX2 loops, llvmpipe to
-    256-bit vectors and every thread count to 1, and PhysX runs without the contact code that uses
-    approximate reciprocals (hypertasr.sim.make.SCENE_CONFIG). What no setting reaches is torch's
-    float unary ops (sqrt, log, atan, ...), which call MKL's vector maths library: its kernels use
-    ``rsqrtps``/``rcpps``, whose bits differ between CPU vendors. So the class carries the vendor,
-    and x86-64 machines with AVX2 of one vendor are expected to agree whatever their model.
-    docs/determinism.md has the evidence for each pin.
+    256-bit vectors and every thread count to 1. What no setting reaches are the approximate
+    reciprocal instructions (``rcpps``/``rsqrtps``) in PhysX's box-box contacts and in MKL's vector
+    maths behind torch's float unary ops: their bits differ between CPU vendors. So the class
+    carries the vendor, and x86-64 machines with AVX2 of one vendor are expected to agree whatever
+    their model. docs/determinism.md has the evidence for each pin.
     """
     isa = "avx2" if "avx2" in cpu_flags() else "pre-avx2"
     return {"machine": platform.machine(), "isa": isa, "threads": 1,
