@@ -41,8 +41,7 @@ def _imports(path: Path) -> set[str]:
     """Dotted names a file imports (module names, and module.attr candidates for `from` imports)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     if path.is_relative_to(SRC):
-        rel = path.relative_to(SRC).with_suffix("")
-        here = list(rel.parts[:-1]) if rel.name != "__init__" else list(rel.parts[:-1])
+        here = list(path.relative_to(SRC).parts[:-1])  # the package a relative import starts from
     else:
         here = []
     out: set[str] = set()

@@ -24,11 +24,11 @@ def main(argv: list[str] | None = None) -> int:
         return doctor()
     if args.cmd == "demo-diff":
         from hypertasr.data.demo_diff import main as demo_diff
-        from hypertasr.data.trajectories import TrajectoryError
+        from hypertasr.errors import InputError
 
         try:
             return demo_diff(args.a, args.b)
-        except TrajectoryError as exc:
+        except InputError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
     from hypertasr.config import ParamsError, load_params

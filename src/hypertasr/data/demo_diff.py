@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from hypertasr.data.trajectories import TrajectoryError
+from hypertasr.data.trajectories import TrajectoryError, _read_group
 from hypertasr.io import read_json
 
 
@@ -48,22 +48,20 @@ class EpisodeDiff:
                 f"(max |diff| {self.max_abs_first:.3g} there, {self.max_abs:.3g} over the episode){lens}")
 
 
-def _leaves(g: h5py.Group, prefix: str = "") -> dict[str, np.ndarray]:
+def _flatten(d: dict, prefix: str = "") -> dict[str, np.ndarray]:
     out = {}
-    for k in sorted(g):
-        v = g[k]
-        name = f"{prefix}{k}"
-        if isinstance(v, h5py.Group):
-            out.update(_leaves(v, name + "/"))
+    for k in sorted(d):
+        if isinstance(d[k], dict):
+            out.update(_flatten(d[k], f"{prefix}{k}/"))
         else:
-            out[name] = np.asarray(v[()])
+            out[f"{prefix}{k}"] = np.asarray(d[k])
     return out
 
 
 def _episode_arrays(f: h5py.File, ep: str) -> dict[str, np.ndarray]:
     g = f[ep]
     arrays = {"actions": np.asarray(g["actions"][()])}
-    arrays.update({f"env_states/{k}": v for k, v in _leaves(g["env_states"]).items()})
+    arrays.update(_flatten(_read_group(g["env_states"]), "env_states/"))
     return arrays
 
 
