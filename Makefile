@@ -20,6 +20,7 @@ doctor: setup
 	@$(BIN)/python -m hypertasr doctor
 
 test: setup
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests
 
 test-fast: setup
@@ -30,6 +31,7 @@ bench: setup
 
 lint: setup
 	$(BIN)/ruff check src stages tests
+	$(BIN)/lint-imports --no-cache
 
 golden: setup
 	UPDATE_GOLDEN=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/e2e -s

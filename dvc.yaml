@@ -18,22 +18,17 @@ stages:
       deps:
         - stages/demos.py
         - src/hypertasr/__init__.py
-        - src/hypertasr/config.py
-        - src/hypertasr/errors.py
+        - src/hypertasr/config
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/demos.py
-        - src/hypertasr/encoders/__init__.py
-        - src/hypertasr/encoders/backbone.py
-        - src/hypertasr/encoders/images.py
-        - src/hypertasr/encoders/io.py
-        - src/hypertasr/encoders/vae.py
-        - src/hypertasr/eval/__init__.py
-        - src/hypertasr/eval/seeds.py
-        - src/hypertasr/io.py
-        - src/hypertasr/models
+        - src/hypertasr/errors.py
+        - src/hypertasr/io
+        - src/hypertasr/models/__init__.py
+        - src/hypertasr/models/variants.py
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/demos.py
         - src/hypertasr/sim
         - src/hypertasr/stage.py
-        - src/hypertasr/train
       params:
         - profile
         - demos
@@ -47,22 +42,18 @@ stages:
         - stages/keyposes.py
         - data/demos/${item}
         - src/hypertasr/__init__.py
-        - src/hypertasr/config.py
-        - src/hypertasr/errors.py
+        - src/hypertasr/config
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/keyframes.py
         - src/hypertasr/data/keyposes.py
         - src/hypertasr/data/trajectories.py
-        - src/hypertasr/encoders/__init__.py
-        - src/hypertasr/encoders/backbone.py
-        - src/hypertasr/encoders/images.py
-        - src/hypertasr/encoders/io.py
-        - src/hypertasr/encoders/vae.py
-        - src/hypertasr/eval/__init__.py
-        - src/hypertasr/eval/seeds.py
+        - src/hypertasr/errors.py
         - src/hypertasr/geometry.py
-        - src/hypertasr/io.py
-        - src/hypertasr/models
+        - src/hypertasr/io
+        - src/hypertasr/models/__init__.py
+        - src/hypertasr/models/variants.py
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/keyposes.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
         - src/hypertasr/sim/colors.py
@@ -70,7 +61,6 @@ stages:
         - src/hypertasr/sim/registry.py
         - src/hypertasr/sim/tasks
         - src/hypertasr/stage.py
-        - src/hypertasr/train
       params:
         - profile
         - keyposes
@@ -82,26 +72,20 @@ stages:
       - stages/dataset.py
       - data/keyposes
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
       - src/hypertasr/errors.py
-      - src/hypertasr/data/__init__.py
-      - src/hypertasr/data/composition.py
-      - src/hypertasr/encoders/__init__.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/images.py
-      - src/hypertasr/encoders/io.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/dataset.py
       - src/hypertasr/report/__init__.py
+      - src/hypertasr/report/composition.py
       - src/hypertasr/report/format.py
       - src/hypertasr/report/tables.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
-      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -117,19 +101,18 @@ stages:
     deps:
       - stages/language.py
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/language.py
       - src/hypertasr/errors.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
       - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/pipeline/language.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
-      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -142,15 +125,23 @@ stages:
       - stages/progress_encoder.py
       - data/keyposes
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
+      - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/encoders/store.py
+      - src/hypertasr/encoders/vae.py
       - src/hypertasr/errors.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/geometry.py
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
       - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/pipeline/progress_encoder.py
+      - src/hypertasr/seeding.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
@@ -168,15 +159,23 @@ stages:
       - stages/backbone.py
       - data/keyposes
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
+      - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/images.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/encoders/store.py
+      - src/hypertasr/encoders/vae.py
       - src/hypertasr/errors.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/geometry.py
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
       - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/encoders.py
+      - src/hypertasr/pipeline/backbone.py
+      - src/hypertasr/seeding.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
@@ -200,21 +199,30 @@ stages:
       - data/encoders/backbone
       - data/encoders/progress_encoder
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
-      - src/hypertasr/errors.py
+      - src/hypertasr/config
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/frozen.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/encoders/store.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/errors.py
+      - src/hypertasr/geometry.py
+      - src/hypertasr/io
       - src/hypertasr/models
       - src/hypertasr/pipeline/__init__.py
       - src/hypertasr/pipeline/train.py
+      - src/hypertasr/seeding.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
-      - src/hypertasr/train
+      - src/hypertasr/train/__init__.py
+      - src/hypertasr/train/checkpoint.py
+      - src/hypertasr/train/live.py
+      - src/hypertasr/train/loop.py
+      - src/hypertasr/train/optim.py
     params:
       - profile
       - tasks
@@ -237,19 +245,25 @@ stages:
       - data/demos
       - data/keyposes
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/language.py
       - src/hypertasr/errors.py
-      - src/hypertasr/data/__init__.py
-      - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/checks.py
+      - src/hypertasr/eval/executor.py
+      - src/hypertasr/eval/interface.py
+      - src/hypertasr/eval/maniskill_env.py
+      - src/hypertasr/eval/metrics.py
+      - src/hypertasr/eval/oracle.py
+      - src/hypertasr/eval/records.py
+      - src/hypertasr/eval/runner.py
       - src/hypertasr/geometry.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
       - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/encoders.py
-      - src/hypertasr/pipeline/eval.py
-      - src/hypertasr/pipeline/train.py
+      - src/hypertasr/pipeline/oracle.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/base.py
       - src/hypertasr/sim/colors.py
@@ -257,7 +271,6 @@ stages:
       - src/hypertasr/sim/registry.py
       - src/hypertasr/sim/tasks
       - src/hypertasr/stage.py
-      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -279,19 +292,31 @@ stages:
       - data/encoders/backbone
       - data/encoders/progress_encoder
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
-      - src/hypertasr/errors.py
+      - src/hypertasr/config
       - src/hypertasr/data/__init__.py
       - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders
-      - src/hypertasr/eval
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/frozen.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/encoders/store.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/errors.py
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/checks.py
+      - src/hypertasr/eval/executor.py
+      - src/hypertasr/eval/interface.py
+      - src/hypertasr/eval/maniskill_env.py
+      - src/hypertasr/eval/metrics.py
+      - src/hypertasr/eval/policy_adapter.py
+      - src/hypertasr/eval/records.py
+      - src/hypertasr/eval/runner.py
+      - src/hypertasr/eval/seeds.py
       - src/hypertasr/geometry.py
-      - src/hypertasr/io.py
+      - src/hypertasr/io
       - src/hypertasr/models
       - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/encoders.py
       - src/hypertasr/pipeline/eval.py
-      - src/hypertasr/pipeline/train.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/base.py
       - src/hypertasr/sim/colors.py
@@ -299,7 +324,6 @@ stages:
       - src/hypertasr/sim/registry.py
       - src/hypertasr/sim/tasks
       - src/hypertasr/stage.py
-      - src/hypertasr/train
     params:
       - profile
       - tasks
@@ -326,24 +350,36 @@ stages:
         - data/encoders/backbone
         - data/encoders/progress_encoder
         - src/hypertasr/__init__.py
-        - src/hypertasr/config.py
-        - src/hypertasr/errors.py
+        - src/hypertasr/config
         - src/hypertasr/data/__init__.py
         - src/hypertasr/data/dataset.py
-        - src/hypertasr/encoders
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/frozen.py
+        - src/hypertasr/encoders/language.py
+        - src/hypertasr/encoders/store.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/errors.py
         - src/hypertasr/eval/__init__.py
-        - src/hypertasr/eval/seeds.py
-        - src/hypertasr/io.py
+        - src/hypertasr/eval/checks.py
+        - src/hypertasr/eval/executor.py
+        - src/hypertasr/eval/interface.py
+        - src/hypertasr/eval/maniskill_env.py
+        - src/hypertasr/eval/policy_adapter.py
+        - src/hypertasr/eval/runner.py
+        - src/hypertasr/eval/saliency.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/io
         - src/hypertasr/models
         - src/hypertasr/pipeline/__init__.py
         - src/hypertasr/pipeline/saliency.py
-        - src/hypertasr/pipeline/train.py
-        - src/hypertasr/report/__init__.py
-        - src/hypertasr/report/saliency.py
         - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/colors.py
+        - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py
+        - src/hypertasr/sim/tasks
         - src/hypertasr/stage.py
-        - src/hypertasr/train
       params:
         - profile
         - tasks
@@ -370,17 +406,11 @@ stages:
       - runs/saliency
       - reports/tables/dataset.md
       - src/hypertasr/__init__.py
-      - src/hypertasr/config.py
+      - src/hypertasr/config
       - src/hypertasr/errors.py
-      - src/hypertasr/encoders/__init__.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/images.py
-      - src/hypertasr/encoders/io.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/io.py
-      - src/hypertasr/models
+      - src/hypertasr/io
+      - src/hypertasr/models/__init__.py
+      - src/hypertasr/models/variants.py
       - src/hypertasr/pipeline/__init__.py
       - src/hypertasr/pipeline/report.py
       - src/hypertasr/report/__init__.py
@@ -389,6 +419,7 @@ stages:
       - src/hypertasr/report/claims.py
       - src/hypertasr/report/figures.py
       - src/hypertasr/report/format.py
+      - src/hypertasr/report/hyperparameters.py
       - src/hypertasr/report/page.py
       - src/hypertasr/report/paper.py
       - src/hypertasr/report/results.py
@@ -396,7 +427,6 @@ stages:
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py
       - src/hypertasr/stage.py
-      - src/hypertasr/train
     params:
       - profile
       - tasks

@@ -6,7 +6,6 @@ data/keyposes/; writes data/encoders/backbone/.
 """
 
 from hypertasr import stage
-from hypertasr.pipeline.encoders import run_backbone
 
 
 def main() -> None:
@@ -15,6 +14,9 @@ def main() -> None:
     p.add_argument("--out", default="data/encoders/backbone", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.backbone import run_backbone
+
     run_backbone(params, args.keyposes, args.out)
 
 

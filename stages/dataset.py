@@ -5,7 +5,6 @@ reports/tables/dataset.md and reports/tables/dataset.tex.
 """
 
 from hypertasr import stage
-from hypertasr.data.composition import write_dataset_table
 
 
 def main() -> None:
@@ -14,7 +13,10 @@ def main() -> None:
     p.add_argument("--out", default="reports/tables", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
-    write_dataset_table(params.tasks, args.keyposes, args.out, profile=params.profile)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.dataset import run_dataset
+
+    run_dataset(params, args.keyposes, args.out)
 
 
 if __name__ == "__main__":

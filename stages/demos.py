@@ -5,7 +5,6 @@ trajectory .h5 + .json with env states, and episodes.json metadata).
 """
 
 from hypertasr import stage
-from hypertasr.data.demos import generate_demos
 
 
 def main() -> None:
@@ -14,7 +13,10 @@ def main() -> None:
     p.add_argument("--out", default=None, help="output folder (default: data/demos/<task>)")
     args = p.parse_args()
     params = stage.load(args, task=args.task)
-    generate_demos(args.task, params.demos, args.out or f"data/demos/{args.task}", profile=params.profile)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.demos import run_demos
+
+    run_demos(params, args.task, args.out or f"data/demos/{args.task}")
 
 
 if __name__ == "__main__":

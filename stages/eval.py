@@ -12,10 +12,7 @@ runs/timing/eval/<variant>-<seed>.csv (wall and phase times per episode).  A mis
 checkpoint, an unknown task or bad eval seeds exit 2 before any episode runs.
 """
 
-import sys
-
 from hypertasr import stage
-from hypertasr.pipeline.eval import EvalInputError, check_eval_inputs, run_eval
 
 
 def main() -> None:
@@ -24,12 +21,10 @@ def main() -> None:
     p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
     args = p.parse_args()
     params = stage.load(args, variant=args.variant, seed=args.seed)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.eval import run_eval
+
     name = f"{args.variant}-{args.seed}"
-    try:
-        check_eval_inputs(params, f"runs/train/{name}", "data/language", "data/encoders")
-    except EvalInputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from exc
     run_eval(params, args.variant, args.seed, f"runs/train/{name}", f"runs/eval/{name}",
              f"runs/timing/eval/{name}.csv")
 

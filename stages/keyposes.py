@@ -5,7 +5,6 @@ data/keyposes/<task>/ (one .npy per sample field, plus meta.json).
 """
 
 from hypertasr import stage
-from hypertasr.data.keyposes import extract_keyposes
 
 
 def main() -> None:
@@ -15,8 +14,10 @@ def main() -> None:
     p.add_argument("--out", default=None, help="output folder (default: data/keyposes/<task>)")
     args = p.parse_args()
     params = stage.load(args, task=args.task)
-    extract_keyposes(args.task, args.demos or f"data/demos/{args.task}", params.keyposes,
-                     args.out or f"data/keyposes/{args.task}", profile=params.profile)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.keyposes import run_keyposes
+
+    run_keyposes(params, args.task, args.demos or f"data/demos/{args.task}", args.out or f"data/keyposes/{args.task}")
 
 
 if __name__ == "__main__":

@@ -9,20 +9,16 @@ short would measure the limit, not the executor.  Reads params `eval.max_keypose
 Writes runs/oracle/ (episodes.csv, metrics.json, config.json) and runs/timing/oracle.csv.
 """
 
-import sys
-
 from hypertasr import stage
-from hypertasr.pipeline.eval import EvalInputError, run_oracle_stage
 
 
 def main() -> None:
     args = stage.parser(__doc__).parse_args()
     params = stage.load(args)
-    try:
-        run_oracle_stage(params, "runs/oracle", "runs/timing/oracle.csv")
-    except EvalInputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from exc
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.oracle import run_oracle
+
+    run_oracle(params, "runs/oracle", "runs/timing/oracle.csv")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,6 @@ under data/keyposes/; writes data/encoders/progress_encoder/.
 """
 
 from hypertasr import stage
-from hypertasr.pipeline.encoders import run_progress_encoder
 
 
 def main() -> None:
@@ -15,6 +14,9 @@ def main() -> None:
     p.add_argument("--out", default="data/encoders/progress_encoder", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.progress_encoder import run_progress_encoder
+
     run_progress_encoder(params, args.keyposes, args.out)
 
 

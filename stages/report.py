@@ -9,7 +9,6 @@ reports/metrics.json and reports/plots/success.csv.
 """
 
 from hypertasr import stage
-from hypertasr.pipeline.report import run_report
 
 
 def main() -> None:
@@ -18,6 +17,9 @@ def main() -> None:
     p.add_argument("--out", default="reports", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.report import run_report
+
     run_report(params, args.root, args.out)
 
 

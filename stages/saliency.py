@@ -7,7 +7,7 @@ runs/saliency/<variant>/<task>.npz for each task in `report.saliency_tasks`, and
 """
 
 from hypertasr import stage
-from hypertasr.pipeline.saliency import run_saliency
+from hypertasr.config import ParamsError
 
 
 def main() -> None:
@@ -16,7 +16,10 @@ def main() -> None:
     args = p.parse_args()
     params = stage.load(args, variant=args.variant)
     if args.variant not in params.report.saliency_variants:
-        raise SystemExit(f"error: params key 'report.saliency_variants': variant '{args.variant}' is not listed")
+        raise ParamsError(f"params key 'report.saliency_variants': variant '{args.variant}' is not listed")
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.saliency import run_saliency
+
     run_saliency(params, args.variant, f"runs/saliency/{args.variant}")
 
 

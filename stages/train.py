@@ -9,7 +9,6 @@ picks up from runs/checkpoints/<variant>-<seed>/.
 """
 
 from hypertasr import stage
-from hypertasr.pipeline.train import run_train
 
 
 def main() -> None:
@@ -18,6 +17,9 @@ def main() -> None:
     p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
     args = p.parse_args()
     params = stage.load(args, variant=args.variant, seed=args.seed)
+    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+    from hypertasr.pipeline.train import run_train
+
     name = f"{args.variant}-{args.seed}"
     run_train(params, args.variant, args.seed, f"runs/train/{name}", f"runs/timing/{name}.json")
 

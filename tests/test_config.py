@@ -1,5 +1,6 @@
 """Bad params get an error naming the key, before any simulator starts."""
 
+import argparse
 import subprocess
 import sys
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from hypertasr import stage
 from hypertasr.config import ParamsError, load_params
 from hypertasr.profiles import deep_merge, resolve_profile
 
@@ -48,12 +50,22 @@ def test_profiles_validate():
         ({"progress_encoder__train__steps": 0}, "progress_encoder.train.steps"),
         ({"backbone__stride": 3}, "backbone.stride"),
         ({"scene_bounds": [0, 0, 0, -1, 1, 1]}, "scene_bounds"),
-        ({"model__voxel_size": 10}, "model"),
+        ({"model__voxel_size": 10}, "model.voxel_size"),
+        ({"report__rollout_variant": "perceiver"}, "report.rollout_variant"),
     ],
 )
 def test_bad_params_name_the_key(tmp_path, override, key):
+    """What a stage checks before any work: the schema (load_params), then task and variant names
+    against their registries (stage.load)."""
     with pytest.raises(ParamsError, match=rf"'{key.replace('[', chr(92) + '[')}'"):
-        load_params(_write(tmp_path, **override))
+        stage.load(argparse.Namespace(params=_write(tmp_path, **override)))
+
+
+def test_schema_alone_does_not_know_the_registries(tmp_path):
+    """load_params checks the schema only; the names are checked one layer up, by stage.load."""
+    params = load_params(_write(tmp_path, tasks=["pick_cube", "open_drawer"], report__saliency_tasks=["pick_cube"]))
+    with pytest.raises(ParamsError, match=r"'tasks\[1\]': unknown task 'open_drawer'"):
+        stage.check_registries(params)
 
 
 def test_unknown_top_level_key(tmp_path):
@@ -108,7 +120,7 @@ def test_stage_rejects_task_not_in_params(tmp_path):
     assert r.returncode == 2 and "open_drawer" in r.stderr
 
 
-@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "stages").glob("*.py")))
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "stages").glob("[a-z]*.py")))
 def test_stage_help(script):
     r = subprocess.run([sys.executable, f"stages/{script}", "--help"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0 and "--params" in r.stdout

@@ -104,4 +104,4 @@ def test_closure_finds_function_level_and_relative_imports(tmp_path):
     script.write_text("def main():\n    from hypertasr.data.demos import generate_demos\n")
     closure = {f.relative_to(SRC).as_posix() for f in import_closure(script)}
     assert {"hypertasr/__init__.py", "hypertasr/data/__init__.py", "hypertasr/data/demos.py"} <= closure
-    assert "hypertasr/config.py" in closure  # demos.py imports it at module level
+    assert "hypertasr/config/__init__.py" in closure  # demos.py imports it at module level

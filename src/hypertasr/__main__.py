@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hypertasr.errors import InputError
+
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="hypertasr", description=__doc__)
@@ -18,29 +20,27 @@ def main(argv: list[str] | None = None) -> int:
     pd.add_argument("a", help="a data/demos/<task> folder")
     pd.add_argument("b", help="another one, of the same task and params")
     args = p.parse_args(argv)
-    if args.cmd == "doctor":
-        from hypertasr.doctor import doctor
-
-        return doctor()
-    if args.cmd == "demo-diff":
-        from hypertasr.data.demo_diff import main as demo_diff
-        from hypertasr.errors import InputError
-
-        try:
-            return demo_diff(args.a, args.b)
-        except InputError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-    from hypertasr.config import ParamsError, load_params
-    from hypertasr.profiles import write_params
-
+    # Each subcommand imports only what it needs (start-up time: `validate` starts no simulator).
     try:
+        if args.cmd == "doctor":
+            from hypertasr.doctor import doctor
+
+            return doctor()
+        if args.cmd == "demo-diff":
+            from hypertasr.data.demo_diff import main as demo_diff
+
+            return demo_diff(args.a, args.b)
+        from hypertasr.config import Params, from_dict, load_params
+        from hypertasr.profiles import resolve_profile, write_params
+        from hypertasr.stage import check_registries
+
         if args.cmd == "profile":
+            check_registries(from_dict(Params, resolve_profile(args.name)))
             print(f"wrote {write_params(args.name)} (profile {args.name})")
         else:
-            load_params(args.path)
+            load_params(args.path, check_names=check_registries)
             print(f"{args.path}: ok")
-    except ParamsError as exc:
+    except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

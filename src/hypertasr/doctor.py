@@ -33,7 +33,7 @@ def doctor() -> int:
             print(f"{name} MISSING")
     for line in vulkan_report():
         print(line)
-    try:
+    try:  # imported here: a broken simulator install is what doctor reports, not a crash
         import sapien
 
         print("sapien render devices:\n" + str(sapien.render.get_device_summary()).strip())

@@ -1,4 +1,4 @@
-"""Pose and camera geometry (numpy).
+"""Pose and camera geometry (numpy; quaternion canonicalisation also for torch).
 
 Quaternion convention: **wxyz** (SAPIEN / ManiSkill), unit norm, canonicalised
 to w >= 0 so that q and -q (the same rotation) map to one label.
@@ -6,13 +6,27 @@ to w >= 0 so that q and -q (the same rotation) map to one label.
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
+import torch
+
+Q = TypeVar("Q", np.ndarray, torch.Tensor)
 
 
-def quat_canonical(q: np.ndarray) -> np.ndarray:
-    """(..., 4) wxyz -> unit quaternion with w >= 0."""
+def quat_canonical(q: Q, normalize: bool = True) -> Q:
+    """(..., 4) wxyz -> w >= 0 (q and -q are the same rotation), unit norm if ``normalize``.
+
+    The one canonicalisation of the project, for numpy (computed in float64) and torch
+    (in the tensor's dtype, norm clamped at 1e-12) alike.
+    """
+    if isinstance(q, torch.Tensor):
+        if normalize:
+            q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+        return torch.where(q[..., :1] < 0, -q, q)
     q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    if normalize:
+        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return np.where(q[..., :1] < 0, -q, q)
 
 

@@ -1,4 +1,11 @@
-"""What every stage entry script shares: argument parsing, params, logging."""
+"""What every stage entry script shares: argument parsing, params, registry checks, bad input.
+
+``load`` validates the params file against the schema (``hypertasr.config``), then the names
+in it against the registries that own them (tasks: ``sim.registry``; variants:
+``models.variants``), and the stage's own task, variant and seed, all before any work
+starts.  ``run`` turns any :class:`~hypertasr.errors.InputError` into one line on stderr
+and exit status 2.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,10 @@ import logging
 import sys
 from collections.abc import Callable
 
-from hypertasr.config import Params, ParamsError, load_params
+from hypertasr.config import Params, ParamsError, check, load_params
 from hypertasr.errors import InputError
+from hypertasr.models.variants import variant_names
+from hypertasr.sim.registry import TASK_NAMES
 
 
 def parser(description: str) -> argparse.ArgumentParser:
@@ -17,30 +26,42 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
+def check_registries(params: Params) -> None:
+    """Every task and variant that params name exists (ParamsError naming the key otherwise)."""
+    for i, t in enumerate(params.tasks):
+        check(t in TASK_NAMES, f"tasks[{i}]", f"unknown task '{t}'; known: {', '.join(TASK_NAMES)}")
+    known = variant_names()
+
+    for i, v in enumerate(params.train_runs.variants):
+        check(v in known, f"train_runs.variants[{i}]", f"unknown variant '{v}'; known: {', '.join(known)}")
+    for i, v in enumerate(params.report.saliency_variants):
+        check(v in known, f"report.saliency_variants[{i}]", f"unknown variant '{v}'; known: {', '.join(known)}")
+    check(params.report.rollout_variant in known, "report.rollout_variant",
+          f"unknown variant '{params.report.rollout_variant}'; known: {', '.join(known)}")
+    for name in params.variants:
+        check(name in known, f"variants.{name}", f"unknown variant; known: {', '.join(known)}")
+
+
 def load(args: argparse.Namespace, task: str | None = None, variant: str | None = None,
          seed: int | None = None) -> Params:
-    """Validate params (and the task, variant and seed, if given) before any work starts;
-    exit 2 on bad input."""
+    """Params of ``args.params``, checked against the schema and the registries, and the stage's
+    task, variant and seed (if given) against params; a ParamsError names the offending key."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        params = load_params(args.params)
-        if task is not None and task not in params.tasks:
-            raise ParamsError(f"params key 'tasks': task '{task}' is not in tasks ({', '.join(params.tasks)})")
-        if variant is not None and variant not in params.train_runs.variants:
-            raise ParamsError(f"params key 'train_runs.variants': variant '{variant}' is not listed "
-                              f"({', '.join(params.train_runs.variants)})")
-        if seed is not None and seed not in params.train_runs.seeds:
-            raise ParamsError(f"params key 'train_runs.seeds': seed {seed} is not listed "
-                              f"({', '.join(map(str, params.train_runs.seeds))})")
-    except ParamsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from exc
+    params = load_params(args.params, check_names=check_registries)
+    if task is not None and task not in params.tasks:
+        raise ParamsError(f"params key 'tasks': task '{task}' is not in tasks ({', '.join(params.tasks)})")
+    if variant is not None and variant not in params.train_runs.variants:
+        raise ParamsError(f"params key 'train_runs.variants': variant '{variant}' is not listed "
+                          f"({', '.join(params.train_runs.variants)})")
+    if seed is not None and seed not in params.train_runs.seeds:
+        raise ParamsError(f"params key 'train_runs.seeds': seed {seed} is not listed "
+                          f"({', '.join(map(str, params.train_runs.seeds))})")
     return params
 
 
 def run(main: Callable[[], None]) -> None:
-    """Run a stage's ``main``; bad input (any ``InputError``: params, a task, a corrupt demo file)
-    becomes one line on stderr and exit status 2 instead of a traceback."""
+    """Run a stage's ``main``; bad input (any ``InputError``: params, a task, a corrupt demo file,
+    a missing upstream output) becomes one line on stderr and exit status 2 instead of a traceback."""
     try:
         main()
     except InputError as exc:

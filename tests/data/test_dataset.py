@@ -21,7 +21,8 @@ from hypertasr.data.dataset import (
 from hypertasr.encoders.language import DIM, EmbeddingTable, write_embeddings
 from hypertasr.geometry import depth_to_world
 from hypertasr.io import write_json
-from hypertasr.train.loop import collate, make_generator
+from hypertasr.seeding import make_generator
+from hypertasr.train.loop import collate
 
 HW = 8
 BOUNDS = DEFAULT_SCENE_BOUNDS  # (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
@@ -296,7 +297,7 @@ def test_describe(ds):
 
 
 def test_default_bounds_match_model_config():
-    from hypertasr.models.config import ModelConfig
+    from hypertasr.config.model import ModelConfig
 
     assert DEFAULT_SCENE_BOUNDS == ModelConfig().scene_bounds
 

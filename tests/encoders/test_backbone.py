@@ -2,6 +2,7 @@ import pytest
 import torch
 
 from hypertasr.config import ParamsError
+from hypertasr.config.train import TrainConfig
 from hypertasr.encoders.backbone import (
     BackboneConfig,
     MaskedAutoencoder,
@@ -9,11 +10,10 @@ from hypertasr.encoders.backbone import (
     ResNetBackbone,
     load_backbone,
     load_torchvision_resnet,
-    train_backbone,
 )
-from hypertasr.encoders.io import save_encoder
-from hypertasr.train.config import TrainConfig
-from hypertasr.train.fingerprint import fingerprint
+from hypertasr.encoders.store import save_encoder
+from hypertasr.io.fingerprint import fingerprint
+from hypertasr.train.encoders import train_backbone
 
 
 def tiny_cfg(stride: int = 8, steps: int = 20) -> BackboneConfig:
@@ -96,7 +96,7 @@ def test_rejects_image_size_not_divisible_by_stride(images):
                                     ({"width": 2}, "width")])
 def test_config_errors_name_the_key(kw, key):
     with pytest.raises(ParamsError, match=f"backbone.{key}"):
-        BackboneConfig(**kw)
+        BackboneConfig(**kw).validate("backbone")
 
 
 def test_torchvision_resnet_from_local_file(tmp_path):

@@ -2,7 +2,7 @@ import pytest
 import torch
 from torch import nn
 
-from hypertasr.encoders.io import ENCODERS, freeze, load_encoder, save_encoder
+from hypertasr.encoders.store import ENCODERS, freeze, load_encoder, save_encoder
 
 
 def test_registry_lists_kinds():

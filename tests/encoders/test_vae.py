@@ -5,16 +5,16 @@ import pytest
 import torch
 
 from hypertasr.config import ParamsError, from_dict
-from hypertasr.encoders.io import load_encoder, save_encoder
+from hypertasr.config.train import TrainConfig
+from hypertasr.encoders.store import load_encoder, save_encoder
 from hypertasr.encoders.vae import (
     ProgressVAE,
     VAEConfig,
     load_autoencoder_kl,
     load_progress_encoder,
-    train_vae,
 )
-from hypertasr.train.config import TrainConfig
-from hypertasr.train.fingerprint import fingerprint
+from hypertasr.io.fingerprint import fingerprint
+from hypertasr.train.encoders import train_vae
 
 
 def tiny_cfg(steps: int = 30) -> VAEConfig:
@@ -81,7 +81,7 @@ def test_save_load_round_trip(trained, tmp_path):
                                        ("kl_weight", -1.0)])
 def test_config_errors_name_the_key(key, value):
     with pytest.raises(ParamsError, match=f"progress_encoder.{key}"):
-        VAEConfig(**{key: value})
+        VAEConfig(**{key: value}).validate("progress_encoder")
 
 
 def test_config_from_params_dict():

@@ -11,7 +11,9 @@ import pytest
 import yaml
 
 from hypertasr.config import load_params
-from hypertasr.pipeline.eval import EvalInputError, check_eval_inputs, run_eval, with_eval_overrides
+from hypertasr.errors import InputError
+from hypertasr.eval.checks import check_eval_inputs, with_eval_overrides
+from hypertasr.pipeline.eval import run_eval
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -22,12 +24,12 @@ def params():
 
 
 def test_missing_checkpoint(params, tmp_path):
-    with pytest.raises(EvalInputError, match=r"checkpoint .*nope-0/model.safetensors is missing"):
+    with pytest.raises(InputError, match=r"checkpoint .*nope-0/model.safetensors is missing"):
         check_eval_inputs(params, tmp_path / "nope-0", tmp_path / "language", tmp_path / "encoders")
 
 
 def test_unknown_task(params, tmp_path):
-    with pytest.raises(EvalInputError, match="unknown task 'fold_towel'"):
+    with pytest.raises(InputError, match="unknown task 'fold_towel'"):
         run_eval(params, "3dda", 0, tmp_path / "nope-0", tmp_path / "out", tmp_path / "t.csv", tasks=["fold_towel"])
     assert not (tmp_path / "out").exists()
 
@@ -36,7 +38,7 @@ def test_unknown_task(params, tmp_path):
                                            ({"seeds": [2_000_000]}, "eval.seeds[0]"),
                                            ({"episodes_per_task": 5000}, "eval.episodes_per_task")])
 def test_bad_overrides(params, tmp_path, override, key):
-    with pytest.raises(EvalInputError, match=key.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(InputError, match=key.replace("[", r"\[").replace("]", r"\]")):
         run_eval(params, "3dda", 0, tmp_path / "nope-0", tmp_path / "out", tmp_path / "t.csv", **override)
     assert with_eval_overrides(params) is params
 

@@ -25,21 +25,16 @@ def demos(tmp_path_factory):
 
 
 def test_worker_count_does_not_change_the_bytes(demos):
+    from hypertasr.eval.oracle import OracleFactory, oracle_jobs
+    from hypertasr.eval.records import EPISODE_COLUMNS, csv_text, episode_rows
     from hypertasr.eval.runner import run_jobs
-    from hypertasr.pipeline.eval import (
-        EPISODE_COLUMNS,
-        OracleFactory,
-        _csv_text,
-        _rows,
-        oracle_jobs,
-    )
 
-    factory = OracleFactory(64, {TASK: {d["episode"]: d["keyposes"] for d in demos}})
+    factory = OracleFactory.of({TASK: demos}, 64)
     jobs = oracle_jobs({TASK: demos}, 25)
     # One job per episode, so that the two workers really split them.
     jobs = [type(j)(j.task, i, (ep,)) for j in jobs for i, ep in enumerate(j.episodes)]
     one, two = run_jobs(jobs, factory, 1), run_jobs(jobs, factory, 2)
-    a, b = (_csv_text(EPISODE_COLUMNS, _rows(r, "oracle", None)) for r in (one, two))
+    a, b = (csv_text(EPISODE_COLUMNS, episode_rows(r, "oracle", None)) for r in (one, two))
     assert a == b
     assert all(res.success for jr in one for res in jr.results), a
     for x, y in zip(one, two, strict=True):

@@ -20,7 +20,7 @@ from hypertasr.eval.interface import (
     MoveResult,
     Policy,
 )
-from hypertasr.eval.oracle import OraclePolicy, load_demo_keyposes, run_oracle_episodes
+from hypertasr.eval.oracle import OracleFactory, OraclePolicy, load_demo_keyposes, replay_demos
 
 Q = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -205,12 +205,20 @@ def test_oracle_replays_demo_keyposes_through_the_executor(tmp_path):
     assert [d["seed"] for d in demos] == seeds
     first = demos[0]["keyposes"]
     assert [k.open for k in first] == [True, False] and [k.ignore_collision for k in first] == [False, True]
-    results = run_oracle_episodes(FakeEnv(), demos, max_keyposes=25)
+    factory = FakeOracleFactory.of({"fake": demos}, 8)
+    results = [r for jr in replay_demos({"fake": demos}, factory, max_keyposes=25) for r in jr.results]
     assert [r.success for r in results] == [True, True] and [r.keyposes_used for r in results] == [2, 2]
     # A demo whose seed resets to another variation is not this env's scene: refuse to score it.
     demos[0]["variation"] += 1
     with pytest.raises(ValueError, match="does not reproduce the demo's scene"):
-        run_oracle_episodes(FakeEnv(), demos[:1])
+        replay_demos({"fake": demos[:1]}, factory, max_keyposes=25)
+
+
+class FakeOracleFactory(OracleFactory):
+    """The oracle's factory over the fake environment."""
+
+    def make_env(self, task: str) -> EvalEnv:
+        return FakeEnv()
 
 
 def test_oracle_refuses_mismatched_seeds(tmp_path):

@@ -35,10 +35,12 @@ def demo_data(tmp_path_factory):
 
 @pytest.mark.parametrize("task", TASK_NAMES)
 def test_oracle_succeeds(demo_data, task):
-    from hypertasr.eval.oracle import run_oracle
+    from hypertasr.eval.oracle import OracleFactory, load_demo_keyposes, replay_demos
 
     keys, demos = demo_data(task)
-    (res,) = run_oracle(task, keys, demos)
+    ds = {task: load_demo_keyposes(keys, demos)}
+    (jr,) = replay_demos(ds, OracleFactory.of(ds, IMAGE_SIZE), max_keyposes=25)
+    (res,) = jr.results
     assert res.success, (res.failure_reason, res.detail, res.planners)
     assert res.failure_reason == "" and 1 <= res.keyposes_used <= 25
     assert sum(res.times.values()) <= res.wall_time * 1.05

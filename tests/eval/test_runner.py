@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from fake_factory import FakeFactory
 
+from hypertasr.config import EvalParams
+from hypertasr.eval.records import EPISODE_COLUMNS, csv_text, episode_rows, result_settings
 from hypertasr.eval.runner import EpisodeSpec, Job, run_jobs
 from hypertasr.eval.seeds import episode_seed
-from hypertasr.pipeline.eval import EPISODE_COLUMNS, _csv_text, _rows
 
 TASKS = ("task_a", "task_b", "task_c")
 
@@ -19,7 +20,7 @@ def jobs(seeds=(0, 1), episodes=4, max_keyposes=5):
 
 
 def csv_bytes(results) -> bytes:
-    return _csv_text(EPISODE_COLUMNS, _rows(results, "fake", 0)).encode()
+    return csv_text(EPISODE_COLUMNS, episode_rows(results, "fake", 0)).encode()
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +66,5 @@ def test_workers_must_be_positive():
 
 
 def test_recorded_settings_leave_out_workers():
-    from hypertasr.config import EvalParams
-    from hypertasr.pipeline.eval import _result_settings
-
-    a, b = _result_settings(EvalParams(workers=1)), _result_settings(EvalParams(workers=4))
+    a, b = result_settings(EvalParams(workers=1)), result_settings(EvalParams(workers=4))
     assert a == b and "workers" not in a and a["max_keyposes"] == 25

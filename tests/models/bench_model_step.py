@@ -19,7 +19,10 @@ import torch
 from model_testkit import TinyBackbone, synthetic_batch
 from torch import nn
 
-from hypertasr.models import ModelConfig, build_policy, count_parameters, get_variant, variant_names
+from hypertasr.config import ModelConfig
+from hypertasr.models.builder import build_policy
+from hypertasr.models.policy import count_parameters
+from hypertasr.models.variants import get_variant, variant_names
 
 BASELINE = {"voxel": "gnfactor", "pointcloud": "3dda"}
 

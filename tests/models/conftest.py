@@ -6,7 +6,7 @@ import pytest
 import torch
 from model_testkit import TinyBackbone, synthetic_batch
 
-from hypertasr.models import ModelConfig
+from hypertasr.config import ModelConfig
 
 TINY = dict(
     image_size=48, psi_dim=8, voxel_size=12, voxel_encoder_width=8, voxel_feature_dim=16,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from hypertasr.models.config import ModelConfig
+from hypertasr.config.model import ModelConfig
 
 
 class TinyBackbone(nn.Module):

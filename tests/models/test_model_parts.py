@@ -3,11 +3,12 @@
 import pytest
 import torch
 
-from hypertasr.models import build_policy, get_variant
+from hypertasr.models.builder import build_policy
 from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps, make_betas
 from hypertasr.models.layers import Attention
 from hypertasr.models.pointcloud_policy import lift_points
 from hypertasr.models.renderer import VolumeRenderer
+from hypertasr.models.variants import get_variant
 
 
 def test_schedules():
@@ -65,10 +66,10 @@ def test_pointcloud_prediction_types_train_and_sample(prediction, tiny_cfg, tiny
 def test_unknown_prediction_type_names_the_field(tiny_cfg):
     import dataclasses
 
-    from hypertasr.models.config import ModelConfigError
+    from hypertasr.config import ParamsError
 
-    with pytest.raises(ModelConfigError, match="diffusion_prediction"):
-        dataclasses.replace(tiny_cfg, diffusion_prediction="v")
+    with pytest.raises(ParamsError, match="model.diffusion_prediction"):
+        dataclasses.replace(tiny_cfg, diffusion_prediction="v").validate("model")
 
 
 def test_renderer_rays_cross_the_box_through_the_surface(tiny_cfg, tiny_batch):

@@ -3,8 +3,8 @@ import math
 import pytest
 import torch
 
+from hypertasr.geometry import quat_canonical
 from hypertasr.models.rotation import (
-    canonical_quat,
     discrete_euler_to_quat,
     euler_to_quat,
     matrix_to_quat,
@@ -22,7 +22,7 @@ S = math.sqrt(0.5)
 
 
 def random_quats(n: int, seed: int = 0) -> torch.Tensor:
-    return canonical_quat(torch.randn(n, 4, generator=torch.Generator().manual_seed(seed)))
+    return quat_canonical(torch.randn(n, 4, generator=torch.Generator().manual_seed(seed)))
 
 
 def test_hand_values():

@@ -8,16 +8,10 @@ import torch
 from model_testkit import TinyBackbone
 from torch import nn
 
-from hypertasr.models import (
-    ModelConfig,
-    ModelConfigError,
-    VariantSpec,
-    build_policy,
-    count_parameters,
-    get_variant,
-    variant_names,
-)
-from hypertasr.models.policy import FrozenBackbone
+from hypertasr.config import ModelConfig, ParamsError, from_dict
+from hypertasr.models.builder import build_policy
+from hypertasr.models.policy import FrozenBackbone, count_parameters
+from hypertasr.models.variants import VariantSpec, get_variant, variant_names
 
 EXPECTED = [
     "gnfactor", "gnfactor_hypertasr", "gnfactor_hypertasr_distill", "gnfactor_hypertasr_tau",
@@ -65,14 +59,13 @@ def test_inconsistent_spec_fails_at_construction(fields: dict, msg: str):
 
 
 def test_config_validation_names_the_field():
-    with pytest.raises(ModelConfigError, match="ModelConfig.voxel_size"):
-        ModelConfig(voxel_size=10)
-    with pytest.raises(ModelConfigError, match="ModelConfig.pc_heads"):
-        ModelConfig(pc_dim=64, pc_heads=2)
-    with pytest.raises(ModelConfigError, match="ModelConfig.scene_bounds"):
-        ModelConfig(scene_bounds=(0, 0, 0, 1, -1, 1))
-    with pytest.raises(ModelConfigError, match="ModelConfig.sampling_steps"):
-        ModelConfig(sampling_steps=200)
+    for values, key in ((dict(voxel_size=10), "model.voxel_size"), (dict(pc_dim=64, pc_heads=2), "model.pc_heads"),
+                        (dict(scene_bounds=[0, 0, 0, 1, -1, 1]), "model.scene_bounds"),
+                        (dict(sampling_steps=200), "model.sampling_steps")):
+        with pytest.raises(ParamsError, match=f"params key '{key}'"):
+            from_dict(ModelConfig, values, "model")
+    with pytest.raises(ParamsError, match="params key 'model.voxel_size'"):  # built in code: checked by the builder
+        build_policy(get_variant("gnfactor"), ModelConfig(voxel_size=10))
 
 
 def test_builder_composes_from_fields_not_names(tiny_cfg, tiny_backbone):

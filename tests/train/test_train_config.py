@@ -1,7 +1,7 @@
 import pytest
 
-from hypertasr.config import ParamsError, from_dict
-from hypertasr.train.config import TrainConfig
+from hypertasr.config import ParamsError, VAEConfig, from_dict
+from hypertasr.config.train import TrainConfig
 
 
 def test_defaults_are_valid():
@@ -16,7 +16,11 @@ def test_defaults_are_valid():
 ])
 def test_bad_values_name_the_key(key, value):
     with pytest.raises(ParamsError, match=f"'train.{key}'"):
-        TrainConfig(**{key: value})
+        TrainConfig(**{key: value}).validate("train")
+    nested = {"train": {key: value}} if key != "steps" or value != 1.5 else {}
+    if nested:  # the same check, reached through the params schema, names the full key
+        with pytest.raises(ParamsError, match=f"'progress_encoder.train.{key}'"):
+            from_dict(VAEConfig, nested, "progress_encoder")
 
 
 def test_from_dict_coerces_and_rejects_unknown_keys():

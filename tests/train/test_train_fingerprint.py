@@ -1,7 +1,7 @@
 import torch
 from torch import nn
 
-from hypertasr.train.fingerprint import fingerprint, param_counts
+from hypertasr.io.fingerprint import fingerprint, param_counts
 
 
 def test_fingerprint_is_canonical():

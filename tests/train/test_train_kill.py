@@ -9,8 +9,8 @@ from pathlib import Path
 
 from train_dummies import DummyDataset, jitter, make_policy, small_cfg
 
-from hypertasr.train import train
-from hypertasr.train.loop import latest_checkpoint
+from hypertasr.train.checkpoint import latest_checkpoint
+from hypertasr.train.loop import train
 
 SCRIPT = Path(__file__).with_name("train_dummies.py")
 STEPS = 60

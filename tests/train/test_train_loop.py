@@ -6,9 +6,12 @@ import pytest
 import torch
 from train_dummies import DummyDataset, jitter, make_policy, small_cfg
 
-from hypertasr.train import load_trained, train, update_step
-from hypertasr.train.fingerprint import fingerprint
-from hypertasr.train.loop import BatchOrder, latest_checkpoint, step_seed, strip_timestamps
+from hypertasr.io.fingerprint import fingerprint
+from hypertasr.io.weights import load_weights
+from hypertasr.seeding import step_seed
+from hypertasr.train.checkpoint import latest_checkpoint
+from hypertasr.train.live import strip_timestamps
+from hypertasr.train.loop import BatchOrder, train, update_step
 
 DETERMINISTIC = ["model.safetensors", "fingerprint.txt", "metrics.json", "train_config.json",
                  "live/metrics.json", "live/plots/metrics/train/total.tsv", "live/plots/metrics/train/mse.tsv",
@@ -46,7 +49,7 @@ def test_outputs_and_metrics(tmp_path):
     assert last < first
     # only the latest checkpoint is kept
     assert [p.name for p in (out / "checkpoints").iterdir()] == ["step_000000040.pt"]
-    policy = load_trained(make_policy(seed=99), out)
+    policy = load_weights(make_policy(seed=99), out)
     assert fingerprint(policy) == res.fingerprint
 
 
@@ -179,7 +182,7 @@ def test_dvclive_never_touches_a_repository(tmp_path, monkeypatch):
     import dvclive.live
     from dvclive import studio
 
-    from hypertasr.train.loop import _write_live
+    from hypertasr.train.live import write_live
 
     def boom(*a, **k):
         raise AssertionError("dvclive looked for (or created) a DVC/Git repository or contacted Studio")
@@ -188,6 +191,6 @@ def test_dvclive_never_touches_a_repository(tmp_path, monkeypatch):
     monkeypatch.setattr(studio, "post_live_metrics", boom)
     monkeypatch.setenv("DVC_STUDIO_TOKEN", "not-a-token")
     monkeypatch.chdir(tmp_path)
-    _write_live(tmp_path / "live", [{"step": 1, "total": 0.5}, {"step": 2, "total": 0.25}])
+    write_live(tmp_path / "live", [{"step": 1, "total": 0.5}, {"step": 2, "total": 0.25}])
     assert (tmp_path / "live/plots/metrics/train/total.tsv").read_text() == "step\ttotal\n1\t0.5\n2\t0.25\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["live"]

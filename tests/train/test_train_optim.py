@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from hypertasr.train.config import TrainConfig
+from hypertasr.config.train import TrainConfig
 from hypertasr.train.optim import Lamb, LRFactor, build_optimizer, build_scheduler
 
 

@@ -13,7 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from hypertasr.train import TrainConfig, train
+from hypertasr.config import TrainConfig
+from hypertasr.train.loop import train
 
 
 class DummyPolicy(nn.Module):

@@ -25,6 +25,7 @@ def main() -> None:
                         "e.g. --set model.voxel_size=20; the params file is not changed")
     args = p.parse_args()
 
+    # Each benchmark imports its own stack (simulator, models) only when it is asked for.
     if args.what in ("data", "solvers", "stages", "all"):
         from hypertasr.bench import data
 

@@ -11,17 +11,23 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from mani_skill.utils.wrappers.record import RecordEpisode
+
 from hypertasr.bench.timing import fmt, median, timed
 from hypertasr.config import DemoParams
+from hypertasr.data.demos import generate_demos, record_demos
+from hypertasr.data.keyposes import FrameRenderer
+from hypertasr.data.trajectories import read_episodes
+from hypertasr.io.jsonfile import read_json
+from hypertasr.sim.make import make_env
 from hypertasr.sim.registry import TASK_NAMES
+from hypertasr.sim.solvers import run_solver
 
 BENCH_TASKS = ("pick_cube", "stack_cube", "push_cube")
 ROOT = Path(__file__).resolve().parents[3]
 
 
 def _solve_all(env, task: str, seeds: list[int]) -> None:
-    from hypertasr.sim.solvers import run_solver
-
     for s in seeds:
         run_solver(env, task, s)
 
@@ -33,14 +39,6 @@ def _render_all(renderer, frames: list[dict]) -> None:
 
 def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
     """Bare solver vs the demos stage's recording loop, side by side in one process."""
-    from mani_skill.utils.wrappers.record import RecordEpisode
-
-    from hypertasr.data.demos import record_demos
-    from hypertasr.data.keyposes import FrameRenderer
-    from hypertasr.data.trajectories import read_episodes
-    from hypertasr.io import read_json
-    from hypertasr.sim.make import make_env
-
     params = replace(DemoParams(), per_task=demos, max_attempts=demos * 3)
     print(f"== demo throughput: {demos} demos x {BENCH_TASKS}, {repeats} alternating repeats")
     ratios = []
@@ -66,8 +64,6 @@ def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
 
     print("== keyframe rendering")
     with tempfile.TemporaryDirectory() as d:
-        from hypertasr.data.demos import generate_demos
-
         generate_demos("stack_cube", replace(params, per_task=2, max_attempts=10), Path(d) / "demos")
         meta = read_json(Path(d) / "demos" / "episodes.json")["episodes"]
         eps = read_episodes(Path(d) / "demos" / "trajectory.h5", len(meta))
@@ -82,9 +78,6 @@ def bench_throughput(repeats: int = 3, demos: int = 6) -> None:
 
 def bench_solver_rates(seeds: int = 50) -> None:
     """Solver success over ``seeds`` demo seeds per task (target >= 90%)."""
-    from hypertasr.sim.make import make_env
-    from hypertasr.sim.solvers import run_solver
-
     start = DemoParams().seed_start
     print(f"== solver success over {seeds} seeds per task (seeds {start}..{start + seeds - 1})")
     for task in TASK_NAMES:

@@ -12,6 +12,13 @@ from pathlib import Path
 
 from hypertasr.bench.timing import fmt, median
 from hypertasr.config import load_params
+from hypertasr.eval.checks import check_eval_inputs, with_eval_overrides
+from hypertasr.eval.oracle import OracleFactory, load_demo_keyposes, oracle_jobs
+from hypertasr.eval.policy_adapter import TrainedPolicyFactory
+from hypertasr.eval.runner import run_jobs
+from hypertasr.eval.seeds import eval_jobs
+from hypertasr.sim.make import make_env
+from hypertasr.sim.solvers import run_solver
 
 BENCH_TASKS = ("pick_cube", "stack_cube", "push_cube", "place_sphere")
 PHASE_ORDER = ("render", "policy", "planning", "simulation")
@@ -29,25 +36,17 @@ def _phase_split(results) -> str:
 
 def bench_eval(repeats: int = 3, params_path: str = "params.yaml", variant: str = "3dda_hypertasr",
                train_seed: int = 0, episodes: int = 2) -> None:
-    from hypertasr.pipeline.eval import (
-        TrainedPolicyFactory,
-        check_eval_inputs,
-        eval_jobs,
-        with_eval_overrides,
-    )
-
     params = load_params(params_path)
     run_dir = Path("runs/train") / f"{variant}-{train_seed}"
     tasks = [t for t in BENCH_TASKS if t in params.tasks]
     check_eval_inputs(params, run_dir, "data/language", "data/encoders", tasks)
     bench_params = with_eval_overrides(params, seeds=[0], episodes_per_task=episodes)
-    jobs = [j for j in eval_jobs(bench_params, tasks)]
+    jobs = eval_jobs(bench_params.eval, tasks)
     n = sum(len(j.episodes) for j in jobs)
     factory = TrainedPolicyFactory(bench_params, variant, str(run_dir), "data/encoders", "data/language")
     print(f"== eval throughput: {variant}-{train_seed}, {len(tasks)} tasks x {episodes} episodes = {n} episodes "
           f"per round (eval seed 0), workers 1 and 2 alternating, {repeats} rounds; each round starts its "
           f"workers, loads the policy and builds the simulators, as the stage does")
-    from hypertasr.eval.runner import run_jobs
 
     times: dict[int, list[float]] = {1: [], 2: []}
     cpu: dict[int, list[float]] = {1: [], 2: []}
@@ -97,8 +96,6 @@ def _cpu_seconds() -> float:
 def _solver_seconds(env, task: str, demos: list[dict], rebuild: bool) -> float:
     """Wall seconds of the bare solver over ``demos``' seeds; with ``rebuild``, each seed first gets
     a ``reconfigure`` reset (a rebuilt scene, as the executor's reset does)."""
-    from hypertasr.sim.solvers import run_solver
-
     t = time.perf_counter()
     for d in demos:
         if rebuild:
@@ -115,18 +112,13 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
     the settle steps and success check after every keypose.  So the solver is also timed on a
     rebuilt scene (a ``reconfigure`` reset before each seed, as the executor's reset does): that
     second ratio compares like with like on tasks whose demos have few keyposes."""
-    from hypertasr.eval.oracle import load_demo_keyposes
-    from hypertasr.eval.runner import run_jobs
-    from hypertasr.pipeline.eval import OracleFactory, oracle_jobs
-    from hypertasr.sim.make import make_env
-
     params = load_params()
     print(f"== executor vs bare solver: first {demos} demos per task, oracle planning+simulation per keypose "
           f"vs solver seconds per keypose (same seeds), {repeats} alternating repeats")
     ratios, rebuilt = [], []
     for task in tasks or params.tasks:
         ds = load_demo_keyposes(Path("data/keyposes") / task, Path("data/demos") / task)[:demos]
-        factory = OracleFactory(params.keyposes.image_size, {task: {d["episode"]: d["keyposes"] for d in ds}})
+        factory = OracleFactory.of({task: ds}, params.keyposes.image_size)
         jobs = oracle_jobs({task: ds}, params.eval.max_keyposes)
         env = make_env(task)
         ex, sol, reb, ok = [], [], [], 0

@@ -47,6 +47,21 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import torch
+import yaml
+
+from hypertasr.config import Params, ParamsError, from_dict, load_params
+from hypertasr.data.dataset import augment_translation, build_dataset
+from hypertasr.encoders.backbone import ResNetBackbone
+from hypertasr.encoders.vae import load_progress_encoder
+from hypertasr.geometry import quat_canonical
+from hypertasr.io.fingerprint import param_counts
+from hypertasr.models.builder import build_policy
+from hypertasr.models.variants import get_variant
+from hypertasr.seeding import make_generator, seed_globals, seeded
+from hypertasr.train.loop import BatchOrder, collate, update_step
+from hypertasr.train.optim import build_optimizer, build_scheduler
+
 BASELINE = {"voxel": "gnfactor", "pointcloud": "3dda"}
 """The baseline each paradigm's variants are compared with."""
 TARGET_HOURS = 2.0
@@ -59,18 +74,12 @@ ENCODERS_ROOT = Path("data/encoders")
 # --------------------------------------------------------------------------- params
 def parse_value(text: str) -> Any:
     """A ``--set`` value: YAML scalar or list (``20``, ``0.5``, ``adam``, ``[1, 2]``)."""
-    import yaml
-
     return yaml.safe_load(text)
 
 
 def load_bench_params(path: str | Path = "params.yaml", overrides: Sequence[str] = ()):
     """``load_params(path)`` with ``key.sub=value`` overrides applied before validation
     (the file itself is not touched)."""
-    import yaml
-
-    from hypertasr.config import Params, ParamsError, from_dict, load_params
-
     if not overrides:
         return load_params(path)
     data = yaml.safe_load(Path(path).read_text()) or {}
@@ -91,8 +100,6 @@ def load_bench_params(path: str | Path = "params.yaml", overrides: Sequence[str]
 # --------------------------------------------------------------------------- batches
 def _look_at(eye, target):
     """World -> camera 4x4 (OpenCV: x right, y down, z forward)."""
-    import torch
-
     z = target - eye
     z = z / z.norm()
     x = torch.linalg.cross(z, torch.tensor([0.0, 0.0, 1.0]))
@@ -106,19 +113,13 @@ def _look_at(eye, target):
 
 
 def _unit_quats(n: int, g) -> Any:
-    import torch
-
-    q = torch.randn(n, 4, generator=g)
-    q = q / q.norm(dim=-1, keepdim=True)
-    return torch.where(q[:, :1] < 0, -q, q)
+    return quat_canonical(torch.randn(n, 4, generator=g))
 
 
 def synthetic_batch(mcfg, batch_size: int, lang_len: int, num_tasks: int, seed: int = 0) -> dict:
     """A batch with the keys, shapes and dtypes of docs/contracts.md: a front camera looking
     down at a table plane (z = 0.05) with one raised box per sample, so depth, points,
     ``valid`` and the camera agree; ``lang_len`` padded tokens of which about a third are real."""
-    import torch
-
     g = torch.Generator().manual_seed(seed)
     b, hw = batch_size, mcfg.image_size
     lo = torch.tensor(mcfg.scene_bounds[:3], dtype=torch.float32)
@@ -183,15 +184,9 @@ def real_data_missing(params, keyposes_root: Path | None = None, language_dir: P
 def batch_source(params, mcfg, batch_size: int, seed: int) -> tuple[str, Callable[[int], dict]]:
     """(description, ``batch(step)``): what the loop feeds ``update_step`` at ``step``, i.e. the
     collated samples of ``BatchOrder`` (or the synthetic batch) after the translation augmentation."""
-    from hypertasr.data.dataset import augment_translation
-    from hypertasr.train.loop import BatchOrder, collate, make_generator
-
     why = real_data_missing(params)
     if why is None:
-        from hypertasr.encoders.io import load_encoder
-        from hypertasr.pipeline.train import build_dataset
-
-        progress = load_encoder(ENCODERS_ROOT / "progress_encoder" / "model")
+        progress = load_progress_encoder(ENCODERS_ROOT / "progress_encoder" / "model")
         ds = build_dataset(params, progress, KEYPOSES_ROOT, LANGUAGE_DIR)
         order = BatchOrder(len(ds), batch_size, seed)
         desc = f"keyposes ({len(ds)} samples of {len(params.tasks)} tasks, KeyposeDataset)"
@@ -228,14 +223,6 @@ def _maxrss_mib() -> float:
 def _worker(conn, variant: str, params_path: str, overrides: list[str], threads: int, seed: int) -> None:
     """One variant in a fresh process: build it, then run one training step per "step" message."""
     try:
-        import torch
-
-        from hypertasr.encoders.backbone import ResNetBackbone
-        from hypertasr.models import build_policy, get_variant
-        from hypertasr.train.fingerprint import param_counts
-        from hypertasr.train.loop import seed_globals, seeded, update_step
-        from hypertasr.train.optim import build_optimizer, build_scheduler
-
         torch.set_num_threads(threads)
         torch.use_deterministic_algorithms(True)  # as train() runs every step
         rss_import = _maxrss_mib()
@@ -357,8 +344,6 @@ def run_bench(repeats: int = 5, threads: int | None = None, params_path: str | P
               overrides: Sequence[str] = (), warmup: int = 2, variants: Sequence[str] | None = None,
               step_timeout: float = 300.0) -> dict[str, Any]:
     """Time every variant side by side; returns the rows and the run's settings."""
-    from hypertasr.models import get_variant
-
     params = load_bench_params(params_path, overrides)
     names = list(variants or params.train_runs.variants)
     threads = threads or params.train.num_threads

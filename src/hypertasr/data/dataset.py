@@ -20,7 +20,6 @@ shaped for the training loop's ``augment(batch, generator)`` hook.
 from __future__ import annotations
 
 import functools
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,10 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from hypertasr.config.params import Params
 from hypertasr.encoders.language import EmbeddingTable
+from hypertasr.geometry import quat_canonical
+from hypertasr.io.jsonfile import read_json
 
 __all__ = [
     "BATCH_KEYS",
@@ -37,7 +39,6 @@ __all__ = [
     "REQUIRED_FIELDS",
     "KeyposeDataset",
     "augment_translation",
-    "canonical_quat",
     "image_batch",
 ]
 
@@ -75,11 +76,6 @@ def _inside(points: Tensor, scene_bounds: Sequence[float]) -> Tensor:
     b = torch.as_tensor(scene_bounds, dtype=points.dtype, device=points.device)
     lo, hi = b[:3].view(1, 3, 1, 1), b[3:].view(1, 3, 1, 1)
     return ((points >= lo) & (points <= hi)).all(dim=1, keepdim=True)
-
-
-def canonical_quat(q: Tensor) -> Tensor:
-    """(..., 4) wxyz -> w >= 0 (the contract's convention); unit norm is checked at load."""
-    return torch.where(q[..., :1] < 0, -q, q)
 
 
 class KeyposeDataset:
@@ -152,11 +148,11 @@ class KeyposeDataset:
             self._intrinsics = _rescale_intrinsics(self._intrinsics, self._stride, self._pick)
         self._extrinsics = torch.from_numpy(cat["extrinsics"].astype(np.float32))
         self._gripper_pose = torch.from_numpy(cat["gripper_pose"].astype(np.float32))
-        self._gripper_pose[:, 3:] = canonical_quat(self._gripper_pose[:, 3:])
+        self._gripper_pose[:, 3:] = quat_canonical(self._gripper_pose[:, 3:], normalize=False)
         self._gripper_open = torch.from_numpy(cat["gripper_open"].astype(np.float32))[:, None]
         target = torch.from_numpy(cat["target_pose"].astype(np.float32))
         self._target_pos = target[:, :3].contiguous()
-        self._target_quat = canonical_quat(target[:, 3:]).contiguous()
+        self._target_quat = quat_canonical(target[:, 3:], normalize=False).contiguous()
         self._target_open = torch.from_numpy(cat["target_open"].astype(np.float32))[:, None]
         self._target_ignore = torch.from_numpy(cat["target_ignore_collision"].astype(np.float32))[:, None]
         self._task_index = torch.from_numpy(
@@ -353,7 +349,7 @@ def _load_task(folder: Path, task: str) -> tuple[dict[str, np.ndarray], dict]:
     meta_path = folder / "meta.json"
     if not meta_path.is_file():
         raise FileNotFoundError(f"task '{task}': {meta_path} is missing")
-    meta = json.loads(meta_path.read_text())
+    meta = read_json(meta_path)
     arrays = {}
     for k in REQUIRED_FIELDS:
         path = folder / f"{k}.npy"
@@ -452,3 +448,18 @@ def augment_translation(
     inv_t[:, :3, 3] = -shift.to(inv_t.dtype)
     out["extrinsics"] = batch["extrinsics"] @ inv_t
     return out
+
+
+def build_dataset(params: Params, progress_encoder: nn.Module | None, keyposes_root: str | Path = "data/keyposes",
+                  language_dir: str | Path = "data/language") -> KeyposeDataset:
+    """The training dataset of ``params``: every task's keypose samples with psi precomputed by the
+    frozen ``progress_encoder``."""
+    ds = KeyposeDataset(keyposes_root, params.tasks, language_dir, progress_encoder=progress_encoder,
+                        scene_bounds=params.scene_bounds)
+    ds.precompute_psi()
+    return ds
+
+
+def keyframe_images(tasks: Sequence[str], keyposes_root: str | Path) -> np.ndarray:
+    """(N, H, W, 3) uint8: every keyframe observation of every task, in task order."""
+    return np.concatenate([np.load(Path(keyposes_root) / t / "rgb.npy") for t in tasks])

@@ -14,17 +14,19 @@ the stage succeeds, so a failure never leaves a half-written dataset.
 
 from __future__ import annotations
 
-import json
 import logging
 import shutil
 from dataclasses import asdict
 from pathlib import Path
 
+from mani_skill.utils.wrappers.record import RecordEpisode
 from tqdm import tqdm
 
 from hypertasr.config import DemoParams
-from hypertasr.io import write_json
+from hypertasr.io.jsonfile import read_json, write_json
+from hypertasr.sim.make import make_env
 from hypertasr.sim.registry import get_task
+from hypertasr.sim.solvers import run_solver
 
 log = logging.getLogger(__name__)
 
@@ -36,8 +38,6 @@ def demo_seeds(params: DemoParams):
 
 def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[dict]]:
     """Run the solver on successive demo seeds through a ``RecordEpisode`` env, keeping successes."""
-    from hypertasr.sim.solvers import run_solver
-
     episodes, skipped = [], []
     bar = tqdm(total=params.per_task, desc=f"demos {task}", unit="demo")
     for seed in demo_seeds(params):
@@ -65,10 +65,6 @@ def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[d
 
 def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: str = "") -> dict:
     """Record ``params.per_task`` successful demos of ``task``; returns a summary dict."""
-    from mani_skill.utils.wrappers.record import RecordEpisode
-
-    from hypertasr.sim.make import make_env
-
     get_task(task)
     out_dir = Path(out_dir)
     tmp = out_dir.with_name(out_dir.name + ".tmp")
@@ -91,7 +87,7 @@ def generate_demos(task: str, params: DemoParams, out_dir: str | Path, profile: 
 
     # Make ManiSkill's json deterministic (no commit info, sorted keys) and add our metadata.
     traj_json = tmp / "trajectory.json"
-    data = json.loads(traj_json.read_text())
+    data = read_json(traj_json)
     data["commit_info"] = None
     for ep, meta in zip(data["episodes"], episodes, strict=True):
         ep.update(variation=meta["variation"], instruction=meta["instruction"])

@@ -35,6 +35,7 @@ from hypertasr.data.trajectories import read_episodes
 from hypertasr.geometry import depth_to_world, quat_canonical
 from hypertasr.io import read_json, write_json
 from hypertasr.sim.base import FRONT_CAMERA
+from hypertasr.sim.make import make_env
 
 log = logging.getLogger(__name__)
 
@@ -60,8 +61,6 @@ class FrameRenderer:
     """Restores recorded states in a rendering env and reads the front camera."""
 
     def __init__(self, task: str, image_size: int):
-        from hypertasr.sim.make import make_env
-
         self.env = make_env(task, render=True, image_size=image_size)
 
     def reset(self, seed: int) -> None:

@@ -28,62 +28,24 @@ file to the same interface (layer1 for stride 4, layer2 for stride 8).
 from __future__ import annotations
 
 import math
-import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from hypertasr.config import ParamsError
-from hypertasr.encoders.images import ImageDataset
-from hypertasr.encoders.io import FrozenMixin, register_encoder
-from hypertasr.train.config import TrainConfig
-from hypertasr.train.loop import seeded, train
-
-SECTION = "backbone"
-
-
-def _check(cond: bool, key: str, msg: str) -> None:
-    if not cond:
-        raise ParamsError(f"params key '{SECTION}.{key}': {msg}")
+from hypertasr.config.encoders import NORMALISATION, BackboneConfig, TorchvisionBackboneConfig
+from hypertasr.encoders.store import (
+    FrozenMixin,
+    load_encoder,
+    read_encoder_config,
+    register_encoder,
+)
+from hypertasr.io.weights import read_weights
 
 
 def _gn(c: int) -> nn.GroupNorm:
     return nn.GroupNorm(math.gcd(8, c), c)
-
-
-def _default_backbone_train() -> TrainConfig:
-    return TrainConfig(steps=2000, batch_size=32, optimizer="adamw", lr=1e-3, weight_decay=0.05,
-                       schedule="cosine", warmup=100, checkpoint_every=500, log_every=50)
-
-
-@dataclass(frozen=True)
-class BackboneConfig:
-    width: int = 32
-    """Channels after the stem and in stage 1; stage 2 (stride 8) doubles it."""
-    stride: int = 8
-    """Output stride, 4 or 8."""
-    blocks: int = 2
-    """Residual blocks per stage."""
-    mask_ratio: float = 0.5
-    """Fraction of patches hidden during pretraining."""
-    mask_patch: int = 8
-    """Side of a hidden square patch, in pixels."""
-    train: TrainConfig = field(default_factory=_default_backbone_train)
-    """Optimiser settings for the pretraining run."""
-
-    def __post_init__(self) -> None:
-        _check(isinstance(self.width, int) and 4 <= self.width <= 1024, "width",
-               f"must be an integer in [4, 1024], got {self.width!r}")
-        _check(self.stride in (4, 8), "stride", f"must be 4 or 8, got {self.stride!r}")
-        _check(isinstance(self.blocks, int) and 1 <= self.blocks <= 8, "blocks",
-               f"must be an integer in [1, 8], got {self.blocks!r}")
-        _check(0 < self.mask_ratio < 1, "mask_ratio", f"must be in (0, 1), got {self.mask_ratio}")
-        _check(isinstance(self.mask_patch, int) and 1 <= self.mask_patch <= 128, "mask_patch",
-               f"must be an integer in [1, 128], got {self.mask_patch!r}")
 
 
 class BasicBlock(nn.Module):
@@ -162,50 +124,6 @@ class PatchMask:
         return {**batch, "mask": mask.contiguous()}
 
 
-def train_backbone(images: np.ndarray, cfg: BackboneConfig, seed: int, out_dir: str | Path | None = None,
-                   progress: bool = True) -> ResNetBackbone:
-    """Masked-autoencoder pretraining on uint8 images (N, H, W, 3); returns the backbone frozen.
-
-    H and W must be divisible by ``cfg.stride``.
-    """
-    h, w = np.asarray(images).shape[1:3]
-    if h % cfg.stride or w % cfg.stride:
-        raise ValueError(f"image size {h}x{w} is not divisible by the backbone stride {cfg.stride}")
-    with seeded(seed, "backbone-init"):
-        model = MaskedAutoencoder(ResNetBackbone(cfg))
-    data, augment = ImageDataset(images), PatchMask(cfg.mask_ratio, cfg.mask_patch)
-    if out_dir is None:
-        with tempfile.TemporaryDirectory() as tmp:
-            train(model, data, cfg.train, tmp, seed, augment=augment, progress=progress, desc="backbone")
-    else:
-        train(model, data, cfg.train, out_dir, seed, augment=augment, progress=progress, desc="backbone")
-    return model.backbone.freeze()
-
-
-# --------------------------------------------------------------------------- torchvision
-NORMALISATION = {
-    "imagenet": ((0.485, 0.456, 0.406), (0.229, 0.224, 0.225)),
-    "clip": ((0.48145466, 0.4578275, 0.40821073), (0.26862954, 0.26130258, 0.27577711)),
-}
-
-
-@dataclass(frozen=True)
-class TorchvisionBackboneConfig:
-    arch: str = "resnet50"
-    """torchvision.models constructor name (resnet18/34/50/101/152)."""
-    stride: int = 8
-    """4: layer1 output; 8: layer2 output."""
-    normalize: str = "imagenet"
-    """Input normalisation statistics: imagenet or clip."""
-
-    def __post_init__(self) -> None:
-        _check(self.arch in ("resnet18", "resnet34", "resnet50", "resnet101", "resnet152"), "arch",
-               f"unsupported torchvision arch '{self.arch}'")
-        _check(self.stride in (4, 8), "stride", f"must be 4 or 8, got {self.stride!r}")
-        _check(self.normalize in NORMALISATION, "normalize",
-               f"unknown normalisation '{self.normalize}'; known: {', '.join(NORMALISATION)}")
-
-
 @register_encoder("torchvision_resnet")
 class TorchvisionBackbone(FrozenMixin, nn.Module):
     """A torchvision ResNet cut after layer1 (stride 4) or layer2 (stride 8), same interface as ResNetBackbone."""
@@ -214,7 +132,7 @@ class TorchvisionBackbone(FrozenMixin, nn.Module):
 
     def __init__(self, config: TorchvisionBackboneConfig) -> None:
         super().__init__()
-        try:
+        try:  # an optional dependency, only for real torchvision weights
             import torchvision
         except ImportError as e:
             raise ImportError("TorchvisionBackbone needs the 'torchvision' package, which is not installed") from e
@@ -246,9 +164,7 @@ def load_torchvision_resnet(path: str | Path, arch: str = "resnet50", stride: in
         raise FileNotFoundError(f"no weights file at {path}")
     model = TorchvisionBackbone(TorchvisionBackboneConfig(arch=arch, stride=stride, normalize=normalize))
     if path.suffix == ".safetensors":
-        from safetensors.torch import load_file
-
-        state = load_file(str(path))
+        state = read_weights(path)
     else:
         state = torch.load(path, map_location="cpu", weights_only=True)
     keep = {k: v for k, v in state.items() if k.split(".")[0] in ("conv1", "bn1", "layer1", "layer2")}
@@ -265,8 +181,6 @@ def load_torchvision_resnet(path: str | Path, arch: str = "resnet50", stride: in
 
 def load_backbone(path: str | Path) -> nn.Module:
     """A frozen backbone from a local folder written by ``save_encoder``."""
-    from hypertasr.encoders.io import load_encoder, read_encoder_config
-
     kind = read_encoder_config(path).get("kind")
     if kind not in ("resnet_backbone", "torchvision_resnet"):
         raise ValueError(f"{path}: expected a backbone encoder, found kind {kind!r}")

@@ -10,62 +10,26 @@ the same ``encode(rgb) -> (B, P)`` interface.
 from __future__ import annotations
 
 import math
-import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from hypertasr.config import ParamsError
-from hypertasr.encoders.images import ImageDataset
-from hypertasr.encoders.io import FrozenMixin, freeze, read_encoder_config, register_encoder
-from hypertasr.train.config import TrainConfig
-from hypertasr.train.loop import seeded, train
-
-SECTION = "progress_encoder"
-
-
-def _check(cond: bool, key: str, msg: str) -> None:
-    if not cond:
-        raise ParamsError(f"params key '{SECTION}.{key}': {msg}")
+from hypertasr.config.encoders import VAEConfig
+from hypertasr.encoders.store import (
+    FrozenMixin,
+    freeze,
+    load_encoder,
+    read_encoder_config,
+    register_encoder,
+)
 
 
 def _gn(c: int) -> nn.GroupNorm:
     # GroupNorm, not BatchNorm: no running statistics, so train and eval mode
     # compute the same function and a frozen encoder does not depend on the batch.
     return nn.GroupNorm(math.gcd(8, c), c)
-
-
-def _default_vae_train() -> TrainConfig:
-    return TrainConfig(steps=2000, batch_size=32, optimizer="adam", lr=1e-3, checkpoint_every=500, log_every=50)
-
-
-@dataclass(frozen=True)
-class VAEConfig:
-    image_size: int = 64
-    """Images are resized (bilinear, antialiased) to this square size before encoding."""
-    latent_dim: int = 64
-    """P, the size of psi_t."""
-    channels: tuple[int, ...] = (32, 64, 128, 128)
-    """Widths of the stride-2 conv stages; image_size must be divisible by 2**len(channels)."""
-    kl_weight: float = 0.1
-    """beta: weight of the per-pixel KL term against the per-pixel MSE."""
-    train: TrainConfig = field(default_factory=_default_vae_train)
-    """Optimiser settings for the pretraining run."""
-
-    def __post_init__(self) -> None:
-        _check(len(self.channels) >= 1 and all(isinstance(c, int) and c > 0 for c in self.channels),
-               "channels", f"must be a non-empty list of positive integers, got {self.channels!r}")
-        _check(isinstance(self.image_size, int) and 8 <= self.image_size <= 1024, "image_size",
-               f"must be an integer in [8, 1024], got {self.image_size!r}")
-        _check(self.image_size % (2 ** len(self.channels)) == 0, "image_size",
-               f"must be divisible by 2**len(channels) = {2 ** len(self.channels)}, got {self.image_size}")
-        _check(isinstance(self.latent_dim, int) and 1 <= self.latent_dim <= 4096, "latent_dim",
-               f"must be an integer in [1, 4096], got {self.latent_dim!r}")
-        _check(self.kl_weight >= 0, "kl_weight", f"must be >= 0, got {self.kl_weight}")
 
 
 def resize(rgb: Tensor, size: int) -> Tensor:
@@ -135,24 +99,6 @@ class ProgressVAE(FrozenMixin, nn.Module):
         return {"total": total, "recon": recon, "kl": kl}
 
 
-def train_vae(images: np.ndarray, cfg: VAEConfig, seed: int, out_dir: str | Path | None = None,
-              progress: bool = True) -> ProgressVAE:
-    """Pretrain the progress VAE on uint8 images (N, H, W, 3) with the generic loop; returns it frozen.
-
-    ``out_dir`` keeps the loop's curves, metrics and resumable checkpoints; without
-    it they go to a temporary folder that is deleted.
-    """
-    with seeded(seed, "vae-init"):
-        model = ProgressVAE(cfg)
-    data = ImageDataset(images)
-    if out_dir is None:
-        with tempfile.TemporaryDirectory() as tmp:
-            train(model, data, cfg.train, tmp, seed, progress=progress, desc="vae")
-    else:
-        train(model, data, cfg.train, out_dir, seed, progress=progress, desc="vae")
-    return model.freeze()
-
-
 # --------------------------------------------------------------------------- diffusers
 class AutoencoderKLEncoder(FrozenMixin, nn.Module):
     """A frozen diffusers ``AutoencoderKL`` as psi: rgb (B, 3, H, W) in [0, 1] -> (B, C * pool^2).
@@ -189,7 +135,7 @@ def load_autoencoder_kl(path: str | Path, pool: int = 4, image_size: int | None 
     weights = [path / f"diffusion_pytorch_model.{ext}" for ext in ("safetensors", "bin")]
     if not any(w.is_file() for w in weights):
         raise FileNotFoundError(f"{path}: no diffusion_pytorch_model.safetensors or .bin")
-    try:
+    try:  # an optional dependency (the dev extra), only for a real Stable Diffusion VAE
         from diffusers import AutoencoderKL
     except ImportError as e:
         raise ImportError(
@@ -205,8 +151,6 @@ def load_progress_encoder(path: str | Path, **kwargs) -> nn.Module:
 
     Either way the result is frozen and has ``encode(rgb (B, 3, H, W)) -> (B, P)``.
     """
-    from hypertasr.encoders.io import load_encoder
-
     meta = read_encoder_config(path)
     if meta.get("_class_name") == "AutoencoderKL":
         return load_autoencoder_kl(path, **kwargs)

@@ -127,7 +127,7 @@ class MotionParams:
 
 # ------------------------------------------------------------------ seeding
 def _ompl_set_seed():
-    import mplib
+    import mplib  # the simulator stack loads with the first real env, not with this module (see __init__)
 
     libs = sorted((Path(mplib.__file__).resolve().parent.parent / "mplib.libs").glob("libompl*"))
     if not libs:
@@ -182,6 +182,8 @@ class ManiSkillEvalEnv:
         contact caches across a reset's teleports, so without it an episode also depends on
         the episodes the env ran before it (seen with RRTConnect paths: the same seed ends
         about 1 cm apart)."""
+        # SAPIEN and ManiSkill load here, not when this module is imported: the executor, the worker
+        # pool's parent and their fake-env tests import it without starting a simulator (seconds).
         from hypertasr.sim.base import FRONT_CAMERA
         from hypertasr.sim.make import make_env
 
@@ -211,7 +213,7 @@ class ManiSkillEvalEnv:
 
     # ------------------------------------------------------------ protocol
     def reset(self, seed: int, variation: int | None = None) -> Observation:
-        from mani_skill.examples.motionplanning.panda.motionplanner import (
+        from mani_skill.examples.motionplanning.panda.motionplanner import (  # see __init__: on first use
             PandaArmMotionPlanningSolver,
         )
 

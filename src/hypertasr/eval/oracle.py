@@ -4,20 +4,35 @@ It measures the executor, not a policy: every failure of the oracle is a
 failure of motion execution (a plan the executor cannot find, a grasp it
 executes differently from the demo), so the evaluation of trained policies
 is only as trustworthy as the oracle's success rate.
+
+There is one driver, :func:`replay_demos`: the oracle stage, the benchmarks and
+the tests all run demos through it, on the same worker pool as evaluation.
+A demo's keypose budget is ``max(eval.max_keyposes, keyposes in the demo)``:
+its own keypose count is what it took the demonstrator, and a replay cut short
+of it would measure the limit, not the executor.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hypertasr.eval.executor import EpisodeResult, run_episode
 from hypertasr.eval.interface import SIM_ERROR, EvalEnv, Keypose, Observation
-from hypertasr.io import read_json
+from hypertasr.eval.maniskill_env import ManiSkillEvalEnv, MotionParams
+from hypertasr.eval.runner import EpisodeSpec, Factory, Job, JobResult, run_jobs
+from hypertasr.io.jsonfile import read_json
 
 log = logging.getLogger(__name__)
+
+ORACLE_CHUNK = 5
+"""Demos per oracle job (jobs are the unit the workers share)."""
+
+Demos = Mapping[str, Sequence[dict]]
+"""task -> demos as returned by :func:`load_demo_keyposes`."""
 
 
 class OraclePolicy:
@@ -68,37 +83,57 @@ def load_demo_keyposes(keyposes_dir: str | Path, demos_dir: str | Path) -> list[
     return out
 
 
-def run_oracle_episodes(env: EvalEnv, demos: list[dict], max_keyposes: int = 25) -> list[EpisodeResult]:
-    """Run the oracle of each demo (as returned by ``load_demo_keyposes``) in ``env``."""
-    results = []
-    for d in demos:
-        # The demo's own reset: forcing its variation would draw the rest of the scene (the
-        # distractors) from a different RNG stream than the demo's reset(seed) did.
-        res = run_episode(env, OraclePolicy(d["keyposes"]), d["seed"], max_keyposes)
-        if res.failure_reason != SIM_ERROR and res.variation != d["variation"]:
-            raise ValueError(f"seed {d['seed']} reset to variation {res.variation}, but its demo has "
-                             f"variation {d['variation']}: the env does not reproduce the demo's scene")
-        log.info("oracle seed %d: success=%s keyposes=%d/%d %s", d["seed"], res.success, res.keyposes_used,
-                 len(d["keyposes"]), res.failure_reason)
-        results.append(res)
+def oracle_budget(demo: Mapping, max_keyposes: int) -> int:
+    """Keyposes the oracle may use on ``demo``: ``max(max_keyposes, keyposes in the demo)``."""
+    return max(max_keyposes, len(demo["keyposes"]))
+
+
+def oracle_jobs(demos: Demos, max_keyposes: int) -> list[Job]:
+    """Chunks of ``ORACLE_CHUNK`` demos per task, each demo on its own seed and budget."""
+    jobs = []
+    for task, ds in demos.items():
+        specs = [EpisodeSpec(d["episode"], d["seed"], oracle_budget(d, max_keyposes)) for d in ds]
+        for b in range(0, len(specs), ORACLE_CHUNK):
+            jobs.append(Job(task=task, block=b // ORACLE_CHUNK, episodes=tuple(specs[b:b + ORACLE_CHUNK])))
+    return jobs
+
+
+@dataclass
+class OracleFactory:
+    """Environments of the suite and each demo's ground-truth keyposes (picklable: it travels to
+    every worker)."""
+
+    image_size: int
+    keyposes: dict  # task -> {demo episode: [Keypose, ...]}
+    motion: MotionParams | None = None
+
+    @classmethod
+    def of(cls, demos: Demos, image_size: int, motion: MotionParams | None = None) -> OracleFactory:
+        return cls(image_size, {t: {d["episode"]: d["keyposes"] for d in ds} for t, ds in demos.items()}, motion)
+
+    def make_env(self, task: str) -> EvalEnv:
+        return ManiSkillEvalEnv(task, image_size=self.image_size, motion=self.motion)
+
+    def make_policy(self, task: str, episode: EpisodeSpec) -> OraclePolicy:
+        return OraclePolicy(self.keyposes[task][episode.episode])
+
+
+def check_variations(results: Sequence[JobResult], demos: Demos) -> None:
+    """Each replay reset to its demo's variation; otherwise the env does not reproduce the demo's
+    scene (the rest of the scene would come from another RNG stream) and scoring it is refused."""
+    for jr in results:
+        by_ep = {d["episode"]: d for d in demos[jr.job.task]}
+        for ep, res in zip(jr.job.episodes, jr.results, strict=True):
+            if res.failure_reason != SIM_ERROR and res.variation != by_ep[ep.episode]["variation"]:
+                raise ValueError(f"{jr.job.task} seed {ep.seed} reset to variation {res.variation}, but its demo "
+                                 f"has variation {by_ep[ep.episode]['variation']}: the env does not reproduce "
+                                 f"the demo's scene")
+
+
+def replay_demos(demos: Demos, factory: Factory, max_keyposes: int, workers: int = 1) -> list[JobResult]:
+    """Replay every demo of ``demos`` (task -> demos) with ``factory``'s environments on ``workers``
+    workers; results in canonical order (task, then demo)."""
+    jobs = oracle_jobs(demos, max_keyposes)
+    results = run_jobs(jobs, factory, workers, chunksize=max(1, len(jobs) // max(1, len(demos))))
+    check_variations(results, demos)
     return results
-
-
-def run_oracle(task: str, keyposes_dir: str | Path, demos_dir: str | Path, *, episodes: int | None = None,
-               image_size: int | None = None, max_keyposes: int = 25, motion=None) -> list[EpisodeResult]:
-    """Oracle results for the first ``episodes`` demos of ``task`` (all when None).
-
-    image_size defaults to the keypose stage's (meta.json), so the oracle renders what the
-    policies will see; ``motion`` is a ``maniskill_env.MotionParams``.
-    """
-    from hypertasr.eval.maniskill_env import ManiSkillEvalEnv
-
-    demos = load_demo_keyposes(keyposes_dir, demos_dir)
-    if episodes is not None:
-        demos = demos[:episodes]
-    size = image_size or int(read_json(Path(keyposes_dir) / "meta.json")["image_size"])
-    env = ManiSkillEvalEnv(task, image_size=size, motion=motion)
-    try:
-        return run_oracle_episodes(env, demos, max_keyposes)
-    finally:
-        env.close()

@@ -15,15 +15,25 @@ of its seed.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-from hypertasr.data.dataset import canonical_quat, image_batch
+from hypertasr.config.params import Params
+from hypertasr.data.dataset import image_batch
+from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.encoders.language import EmbeddingTable
-from hypertasr.eval.interface import Keypose, Observation
+from hypertasr.eval.checks import check_run
+from hypertasr.eval.interface import EvalEnv, Keypose, Observation
+from hypertasr.eval.maniskill_env import ManiSkillEvalEnv
+from hypertasr.eval.runner import EpisodeSpec
+from hypertasr.geometry import quat_canonical
+from hypertasr.io.weights import load_weights
+from hypertasr.models.builder import build_policy
+from hypertasr.models.variants import get_variant
 
 
 class PolicyAdapter:
@@ -55,7 +65,7 @@ class PolicyAdapter:
             raise KeyError(f"instruction {instruction!r} is not in the language table (rerun the language "
                            f"stage over every task's instructions)")
         pose = torch.from_numpy(np.asarray(obs.gripper_pose, dtype=np.float32).reshape(1, 7).copy())
-        pose[:, 3:] = canonical_quat(pose[:, 3:])
+        pose[:, 3:] = quat_canonical(pose[:, 3:], normalize=False)
         batch = {
             **image_batch(obs.rgb[None], obs.depth[None], obs.points[None], self.scene_bounds),
             "intrinsics": torch.from_numpy(np.asarray(obs.intrinsics, dtype=np.float32)[None].copy()),
@@ -80,19 +90,41 @@ class PolicyAdapter:
                        ignore_collision=bool(out["ignore_collision"][0, 0] > 0.5))
 
 
-def load_trained_policy(params, variant: str, run_dir: str | Path, encoders_root: str | Path = "data/encoders"):
-    """(model, progress_encoder): the trained policy of ``run_dir`` (``train@`` output) with its
-    frozen encoders.  A missing checkpoint is a FileNotFoundError naming the file."""
-    from hypertasr.models.builder import build_policy
-    from hypertasr.models.variants import get_variant
-    from hypertasr.pipeline.train import load_frozen_encoders
-    from hypertasr.train.loop import load_trained
-
-    run_dir = Path(run_dir)
-    for name in ("model.safetensors", "fingerprint.txt"):
-        if not (run_dir / name).is_file():
-            raise FileNotFoundError(f"checkpoint {run_dir / name} is missing (run the train stage of {run_dir.name})")
-    backbone, progress = load_frozen_encoders(encoders_root)
+def load_trained_policy(params: Params, variant: str, run_dir: str | Path, backbone: nn.Module) -> nn.Module:
+    """The trained policy of ``run_dir`` (a ``train@`` output), in eval mode: built for ``variant``
+    around the frozen ``backbone``, then loaded with its fingerprint checked.  The one loader of
+    evaluation and saliency.  A missing checkpoint is an InputError naming the file."""
+    run_dir = check_run(run_dir)
     model = build_policy(get_variant(variant), params.model_config(), backbone=backbone)
-    load_trained(model, run_dir)
-    return model.eval(), progress
+    load_weights(model, run_dir)
+    return model.eval()
+
+
+@dataclass
+class TrainedPolicyFactory:
+    """Environments of the suite and the adapter around one trained run, built in each worker
+    (picklable: the model is loaded by each worker, not sent)."""
+
+    params: Params
+    variant: str
+    run_dir: str
+    encoders_root: str
+    language_dir: str
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def make_env(self, task: str) -> EvalEnv:
+        return ManiSkillEvalEnv(task, image_size=self.params.keyposes.image_size)
+
+    def make_policy(self, task: str, episode: EpisodeSpec) -> PolicyAdapter:
+        if "model" not in self._cache:
+            backbone, progress = load_frozen_encoders(self.encoders_root)
+            self._cache["model"] = load_trained_policy(self.params, self.variant, self.run_dir, backbone)
+            self._cache["progress"] = progress
+            self._cache["table"] = EmbeddingTable(self.language_dir)
+        if task not in self._cache:
+            self._cache[task] = PolicyAdapter(self._cache["model"], self._cache["table"], self._cache["progress"],
+                                              self.params.scene_bounds, self.params.tasks.index(task))
+        return self._cache[task]
+
+    def __getstate__(self):
+        return {**self.__dict__, "_cache": {}}  # workers load the model themselves

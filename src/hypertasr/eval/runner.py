@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+import torch
 
 from hypertasr.eval.executor import EpisodeResult, run_episode
 from hypertasr.eval.interface import EvalEnv, Keypose, Observation, Policy
@@ -142,8 +143,6 @@ _WORKER: _Worker | None = None
 
 
 def _init_worker(factory: Factory) -> None:
-    import torch
-
     global _WORKER
     torch.set_num_threads(1)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s[%(process)d]: %(message)s")
@@ -166,8 +165,6 @@ def run_jobs(jobs: Sequence[Job], factory: Factory, workers: int = 1, chunksize:
         raise ValueError(f"workers must be >= 1, got {workers}")
     jobs = list(jobs)
     if workers == 1 or len(jobs) <= 1:
-        import torch
-
         torch.set_num_threads(1)
         w = _Worker(factory)
         try:

@@ -17,10 +17,10 @@ from __future__ import annotations
 import zlib
 from collections.abc import Sequence
 
-SEEDS_LIMIT = 1000
-"""Eval seeds are in [0, SEEDS_LIMIT)."""
-EPISODES_PER_SEED = 1000
-"""Episodes per (eval seed, task) are at most this (the size of an eval seed's block)."""
+from hypertasr.config.sections import EPISODES_PER_SEED, SEEDS_LIMIT, EvalParams, max_episode_seed
+from hypertasr.eval.runner import EpisodeSpec, Job
+
+__all__ = ["EPISODES_PER_SEED", "SEEDS_LIMIT", "episode_seed", "eval_jobs", "max_episode_seed", "task_offset"]
 
 
 def task_offset(task: str) -> int:
@@ -36,8 +36,9 @@ def episode_seed(eval_seed: int, task: str, episode: int) -> int:
     return EPISODES_PER_SEED * int(eval_seed) + (int(episode) + task_offset(task)) % EPISODES_PER_SEED
 
 
-def max_episode_seed(eval_seeds: Sequence[int], episodes_per_task: int) -> int:
-    """An upper bound of every seed ``episode_seed`` gives for these eval seeds (any task)."""
-    if not eval_seeds:
-        return -1
-    return EPISODES_PER_SEED * max(int(s) for s in eval_seeds) + EPISODES_PER_SEED - 1
+def eval_jobs(ev: EvalParams, tasks: Sequence[str]) -> list[Job]:
+    """The evaluation's jobs in canonical order: per task (in ``tasks`` order), one job per eval seed
+    with its ``episodes_per_task`` episodes, each with budget ``max_keyposes``."""
+    return [Job(task=t, block=s, episodes=tuple(EpisodeSpec(e, episode_seed(s, t, e), ev.max_keyposes)
+                                                for e in range(ev.episodes_per_task)))
+            for t in tasks for s in ev.seeds]

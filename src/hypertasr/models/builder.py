@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from torch import nn
 
+from hypertasr.config.model import ModelConfig
 from hypertasr.models.awareness import ConditionCrossAttention, NoAwareness
-from hypertasr.models.config import ModelConfig
 from hypertasr.models.hypertasr.adapter import HyperTASRAdapter
 from hypertasr.models.hypertasr.condition import ConditionEncoder
 from hypertasr.models.hypertasr.unet import MIN_SIZE
@@ -48,8 +48,9 @@ def build_policy(spec: VariantSpec, cfg: ModelConfig, backbone: nn.Module | None
 
     ``backbone`` is the frozen 2D feature extractor (attributes ``out_channels``,
     ``stride``); the point-cloud paradigm and distillation need it, other
-    variants ignore it.
+    variants ignore it.  ``cfg`` is validated first (a ParamsError names the ``model`` key).
     """
+    cfg.validate("model")
     needs_backbone = spec.paradigm == "pointcloud" or spec.distillation
     if needs_backbone and backbone is None:
         raise ValueError(f"variant '{spec.name}' needs a 2D backbone")

@@ -26,7 +26,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from hypertasr.models.config import ModelConfig
+from hypertasr.config.model import ModelConfig
 from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps
 from hypertasr.models.layers import MLP, TransformerLayer, sinusoidal_embedding
 from hypertasr.models.policy import FrozenBackbone, Policy

@@ -17,8 +17,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from hypertasr.geometry import quat_canonical
+
 __all__ = [
-    "canonical_quat",
     "quat_to_matrix",
     "matrix_to_quat",
     "quat_to_euler",
@@ -39,12 +40,6 @@ def num_rotation_bins(resolution_deg: float = 5.0) -> int:
     if abs(bins - round(bins)) > 1e-9:
         raise ValueError(f"360 must be a multiple of resolution_deg, got {resolution_deg}")
     return int(round(bins))
-
-
-def canonical_quat(q: Tensor) -> Tensor:
-    """Normalise and flip to w >= 0 (q and -q are the same rotation). (..., 4) -> (..., 4)."""
-    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    return torch.where(q[..., :1] < 0, -q, q)
 
 
 def quat_to_matrix(q: Tensor) -> Tensor:
@@ -85,7 +80,7 @@ def matrix_to_quat(m: Tensor) -> Tensor:
     ], dim=-2)  # (..., 4 candidates, 4)
     best = sq.argmax(dim=-1)
     q = torch.gather(cand, -2, best[..., None, None].expand(*best.shape, 1, 4)).squeeze(-2)
-    return canonical_quat(q)
+    return quat_canonical(q)
 
 
 def quat_to_euler(q: Tensor) -> Tensor:
@@ -108,7 +103,7 @@ def euler_to_quat(e: Tensor) -> Tensor:
     x = cc * cb * sa - sc * sb * ca
     y = cc * sb * ca + sc * cb * sa
     z = sc * cb * ca - cc * sb * sa
-    return canonical_quat(torch.stack([w, x, y, z], dim=-1))
+    return quat_canonical(torch.stack([w, x, y, z], dim=-1))
 
 
 def quat_to_discrete_euler(q: Tensor, resolution_deg: float = 5.0) -> Tensor:
@@ -148,6 +143,6 @@ def rot6d_to_quat(d6: Tensor) -> Tensor:
 
 def quat_angle(q1: Tensor, q2: Tensor) -> Tensor:
     """Geodesic angle in radians between two quaternions. (..., 4), (..., 4) -> (...)."""
-    dot = (canonical_quat(q1) * canonical_quat(q2)).sum(-1).abs().clamp(max=1.0)
+    dot = (quat_canonical(q1) * quat_canonical(q2)).sum(-1).abs().clamp(max=1.0)
     return 2 * torch.acos(dot)
 

@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from hypertasr.models.config import ModelConfig
+from hypertasr.config.model import ModelConfig
 from hypertasr.models.layers import MLP, TransformerLayer
 from hypertasr.models.policy import FrozenBackbone, Policy, proprio
 from hypertasr.models.renderer import VolumeRenderer

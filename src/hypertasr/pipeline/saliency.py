@@ -7,8 +7,12 @@ from pathlib import Path
 
 import torch
 
-from hypertasr.config import Params
-from hypertasr.io import write_json
+from hypertasr.config.params import Params
+from hypertasr.data.dataset import build_dataset
+from hypertasr.encoders.frozen import load_frozen_encoders
+from hypertasr.eval.policy_adapter import load_trained_policy
+from hypertasr.eval.saliency import compute_saliency
+from hypertasr.io.jsonfile import write_json
 
 log = logging.getLogger(__name__)
 
@@ -18,20 +22,13 @@ def run_saliency(params: Params, variant: str, out_dir: str | Path, train_root: 
                  language_dir: str | Path = "data/language") -> list[Path]:
     """Attention maps of ``variant`` (train seed ``report.saliency_seed``) on the keyposes of episode
     ``report.saliency_episode`` of each task in ``report.saliency_tasks``: out_dir/<task>.npz."""
-    from hypertasr.models.builder import build_policy
-    from hypertasr.models.variants import get_variant
-    from hypertasr.pipeline.train import build_dataset, load_frozen_encoders
-    from hypertasr.report.saliency import compute_saliency
-    from hypertasr.train.loop import load_trained
-
     cfg = params.report
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders(encoders_root)
     dataset = build_dataset(params, progress, keyposes_root, language_dir)
-    torch.manual_seed(0)  # the weights are loaded below; the seed only fixes the unused initialisation
-    policy = build_policy(get_variant(variant), params.model_config(), backbone=backbone)
     run = Path(train_root) / f"{variant}-{cfg.saliency_seed}"
-    load_trained(policy, run)
+    torch.manual_seed(0)  # the weights are loaded; the seed only fixes the unused initialisation
+    policy = load_trained_policy(params, variant, run, backbone)
     out_dir = Path(out_dir)
     out = [compute_saliency(policy, dataset, t, cfg.saliency_episode, keyposes_root, out_dir / f"{t}.npz")
            for t in cfg.saliency_tasks]

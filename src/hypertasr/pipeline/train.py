@@ -10,8 +10,16 @@ from pathlib import Path
 
 import torch
 
-from hypertasr.config import Params
-from hypertasr.io import read_json, write_json
+from hypertasr.config.params import Params
+from hypertasr.config.schema import to_dict
+from hypertasr.data.dataset import build_dataset
+from hypertasr.encoders.frozen import load_frozen_encoders
+from hypertasr.io.fingerprint import fingerprint
+from hypertasr.io.jsonfile import read_json, write_json
+from hypertasr.models.builder import build_policy
+from hypertasr.models.policy import count_parameters
+from hypertasr.models.variants import get_variant
+from hypertasr.train.loop import train
 
 log = logging.getLogger(__name__)
 
@@ -20,33 +28,11 @@ CHECKPOINT_ROOT = Path("runs/checkpoints")
 does not delete them and a killed run resumes where it stopped."""
 
 
-def load_frozen_encoders(root: str | Path = "data/encoders"):
-    from hypertasr.encoders.io import load_encoder
-
-    root = Path(root)
-    return load_encoder(root / "backbone" / "model"), load_encoder(root / "progress_encoder" / "model")
-
-
-def build_dataset(params: Params, progress_encoder, keyposes_root="data/keyposes", language_dir="data/language"):
-    from hypertasr.data.dataset import KeyposeDataset
-
-    ds = KeyposeDataset(keyposes_root, params.tasks, language_dir, progress_encoder=progress_encoder,
-                        scene_bounds=params.scene_bounds)
-    ds.precompute_psi()
-    return ds
-
-
 def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timing_path: str | Path,
               encoders_root: str | Path = "data/encoders", keyposes_root: str | Path = "data/keyposes",
               language_dir: str | Path = "data/language", checkpoint_root: str | Path = CHECKPOINT_ROOT) -> dict:
     """Train one variant with one seed; writes weights, fingerprint, curves and metrics to ``out_dir``
     and the wall-clock measurements to ``timing_path``."""
-    from hypertasr.models.builder import build_policy
-    from hypertasr.models.policy import count_parameters
-    from hypertasr.models.variants import get_variant
-    from hypertasr.train.fingerprint import fingerprint
-    from hypertasr.train.loop import train
-
     spec = get_variant(variant)
     cfg = params.train_config(variant)
     torch.set_num_threads(cfg.num_threads)
@@ -61,7 +47,7 @@ def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timi
         shutil.rmtree(out_dir)
     # A checkpoint is only resumed by the very same run: same initial weights (architecture,
     # seed, frozen encoders), training config and data.
-    key = hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=_plain(cfg),
+    key = hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=to_dict(cfg),
                                          data=dataset.describe(), augment=params.train_augment_shift),
                                     sort_keys=True).encode()).hexdigest()[:16]
     ckpt_dir = Path(checkpoint_root) / f"{variant}-{seed}" / key
@@ -75,11 +61,5 @@ def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timi
                    parameters=count_parameters(policy), trainable_parameters=count_parameters(policy, True))
     write_json(out_dir / "metrics.json", metrics)
     write_json(out_dir / "config.json", dict(variant=variant, seed=seed, profile=params.profile,
-                                             train=_plain(cfg), model=_plain(params.model_config())))
+                                             train=to_dict(cfg), model=to_dict(params.model_config())))
     return dict(result=result, metrics=metrics)
-
-
-def _plain(obj):
-    from hypertasr.config import to_dict
-
-    return to_dict(obj)

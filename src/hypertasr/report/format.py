@@ -43,6 +43,13 @@ class Cell:
         return v if self.std is None else f"{v}<sub>±{self._num(self.std)}</sub>"
 
 
+_LATEX_ESCAPES = {"&": r"\&", "%": r"\%", "_": r"\_", "#": r"\#", "$": r"\$", "{": r"\{", "}": r"\}"}
+
+
+def latex_escape(text: str) -> str:
+    return "".join(_LATEX_ESCAPES.get(c, c) for c in str(text))
+
+
 def render(cell: object, fmt: str) -> str:
     """A table cell (Cell or plain text) in ``fmt`` ('markdown', 'latex', 'html')."""
     if isinstance(cell, Cell):
@@ -51,8 +58,6 @@ def render(cell: object, fmt: str) -> str:
     if fmt == "html":
         return html.escape(text)
     if fmt == "latex":
-        from hypertasr.report.tables import latex_escape
-
         return latex_escape(text)
     return text.replace("|", "\\|")
 

@@ -7,13 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from hypertasr.report.format import render
-
-_LATEX_ESCAPES = {"&": r"\&", "%": r"\%", "_": r"\_", "#": r"\#", "$": r"\$", "{": r"\{", "}": r"\}"}
-
-
-def latex_escape(text: str) -> str:
-    return "".join(_LATEX_ESCAPES.get(c, c) for c in str(text))
+from hypertasr.report.format import latex_escape, render
 
 
 def to_markdown(header: Sequence[str], rows: Sequence[Sequence[str]], caption: str = "") -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+import hypertasr.sim.tasks  # noqa: F401  (registers the suite envs with gymnasium)
 from hypertasr.sim.registry import get_task
 
 
@@ -13,8 +14,6 @@ def make_env(task: str, *, render: bool = False, image_size: int = 128, max_step
     render=False builds no camera (obs_mode='none'): demo generation never renders.
     render=True gives front-camera RGB-D through SAPIEN's CPU renderer.
     """
-    import hypertasr.sim.tasks  # noqa: F401  (registers the envs)
-
     info = get_task(task)
     kwargs = dict(
         control_mode="pd_joint_pos",

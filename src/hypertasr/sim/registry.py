@@ -7,6 +7,7 @@ task names before any simulator starts.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 
@@ -54,3 +55,9 @@ def env_class(name: str):
         if isinstance(obj, type) and getattr(obj, "SUITE_NAME", None) == name:
             return obj
     raise LookupError(f"no env class for task '{name}' in {mod.__name__}")
+
+
+def suite_instructions(tasks: Sequence[str]) -> list[str]:
+    """Every variation's instruction of every task, sorted and unique (eval episodes may draw any
+    variation).  Imports SAPIEN / ManiSkill."""
+    return sorted({v.instruction for t in tasks for v in env_class(t).variations()})

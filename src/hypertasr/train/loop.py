@@ -32,68 +32,42 @@ ran any (``steps_timed``, ``resumed_from``).  Resumable checkpoints live in
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import dataclasses
-import hashlib
-import json
 import logging
 import os
 import random
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 from tqdm.auto import tqdm
 
-from hypertasr.train.config import TrainConfig
-from hypertasr.train.fingerprint import fingerprint, param_counts
+from hypertasr.config.train import TrainConfig
+from hypertasr.io.atomic import atomic_write_text
+from hypertasr.io.fingerprint import param_counts
+from hypertasr.io.jsonfile import dumps_json
+from hypertasr.io.weights import save_weights
+from hypertasr.seeding import make_generator, seed_globals
+from hypertasr.train.checkpoint import (
+    CHECKPOINT_FORMAT,
+    checkpoint_path,
+    latest_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
+from hypertasr.train.live import write_live
 from hypertasr.train.optim import build_optimizer, build_scheduler
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_FORMAT = 1
 Batch = dict[str, Any]
 Augment = Callable[[Batch, torch.Generator], Batch]
-
-
-# --------------------------------------------------------------------------- seeding
-def step_seed(seed: int, step: int, stream: str) -> int:
-    """A 63-bit seed from ``(seed, step, stream)``; the same on every machine and Python."""
-    digest = hashlib.sha256(f"hypertasr:{stream}:{seed}:{step}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") & ((1 << 63) - 1)
-
-
-def make_generator(seed: int, step: int, stream: str) -> torch.Generator:
-    """A CPU ``torch.Generator`` seeded from ``(seed, step, stream)``."""
-    g = torch.Generator()
-    g.manual_seed(step_seed(seed, step, stream))
-    return g
-
-
-@contextlib.contextmanager
-def seeded(seed: int, stream: str):
-    """Run a block (e.g. building a model) under torch's RNG seeded from ``(seed, stream)``.
-
-    The caller's global RNG state is restored afterwards.
-    """
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(step_seed(seed, 0, stream))
-        yield
-
-
-def seed_globals(seed: int, step: int) -> None:
-    """Reseed torch, numpy and Python global RNGs for step ``step``."""
-    s = step_seed(seed, step, "global")
-    torch.manual_seed(s)
-    np.random.seed(s % (1 << 32))
-    random.seed(s)
 
 
 class BatchOrder:
@@ -177,141 +151,6 @@ def update_step(policy: nn.Module, optimizer: torch.optim.Optimizer, batch: Batc
     return out
 
 
-# --------------------------------------------------------------------------- checkpoints
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file, fsync and rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _checkpoint_path(ckpt_dir: Path, step: int) -> Path:
-    return ckpt_dir / f"step_{step:09d}.pt"
-
-
-def save_checkpoint(path: Path, state: Mapping[str, Any]) -> None:
-    """``torch.save`` ``state`` atomically (temp file + fsync + rename)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        torch.save(dict(state), f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def latest_checkpoint(ckpt_dir: Path) -> Path | None:
-    """The checkpoint with the highest step in ``ckpt_dir`` (temporary files ignored)."""
-    ckpt_dir = Path(ckpt_dir)
-    if not ckpt_dir.is_dir():
-        return None
-    found = sorted(p for p in ckpt_dir.glob("step_*.pt") if p.name[5:-3].isdigit())
-    return found[-1] if found else None
-
-
-def _rng_state() -> dict[str, Any]:
-    kind, keys, pos, has_gauss, cached = np.random.get_state()
-    return {"torch": torch.get_rng_state(), "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), pos,
-                                                       has_gauss, cached), "python": random.getstate()}
-
-
-def _set_rng_state(state: Mapping[str, Any]) -> None:
-    torch.set_rng_state(state["torch"])
-    kind, keys, pos, has_gauss, cached = state["numpy"]
-    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
-    py = state["python"]
-    random.setstate((py[0], tuple(py[1]), py[2]))
-
-
-def save_weights(module_or_state: nn.Module | Mapping[str, Tensor], path: Path) -> str:
-    """Write a state dict as safetensors (atomically); returns its fingerprint."""
-    state = module_or_state.state_dict() if isinstance(module_or_state, nn.Module) else module_or_state
-    # Clone: safetensors refuses tensors that share storage (tied weights, views).
-    tensors = {k: v.detach().to("cpu").contiguous().clone() for k, v in state.items()}
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    save_file(tensors, str(tmp))
-    os.replace(tmp, path)
-    return fingerprint(tensors)
-
-
-def load_trained(policy: nn.Module, out_dir: Path, verify: bool = True) -> nn.Module:
-    """Load ``out_dir/model.safetensors`` into ``policy``; check ``fingerprint.txt`` if ``verify``."""
-    out_dir = Path(out_dir)
-    state = load_file(str(out_dir / "model.safetensors"))
-    if verify:
-        expected = (out_dir / "fingerprint.txt").read_text().strip()
-        got = fingerprint(state)
-        if got != expected:
-            raise ValueError(f"{out_dir}/model.safetensors: fingerprint {got} != fingerprint.txt {expected}")
-    policy.load_state_dict(state)
-    return policy
-
-
-# --------------------------------------------------------------------------- dvclive
-def _isolated_live_cls():
-    from dvclive import Live
-
-    class IsolatedLive(Live):
-        """dvclive's writer without its repository and Studio integration.
-
-        Stock ``Live()`` looks for a DVC repo and, inside a Git repo without
-        one, runs ``dvc init`` and stages files in Git; in an empty Git repo it
-        crashes.  Its Studio hook may post metrics over the network.  The
-        training loop needs none of that: only the metric files, which must
-        depend on the logged values alone.
-        """
-
-        def _init_dvc(self) -> None:
-            self._dvc_file = self._init_dvc_file()
-
-        def _init_studio(self) -> None:
-            self._studio_events_to_skip.update({"start", "data", "done"})
-
-    return IsolatedLive
-
-
-def _write_live(live_dir: Path, history: list[dict[str, float]]) -> None:
-    """(Re)write dvclive curves from the full logged history.
-
-    Rewriting from history (kept in every checkpoint) rather than appending
-    makes a resumed run's files byte-identical to an uninterrupted run's.
-    """
-    live = _isolated_live_cls()(str(live_dir), save_dvc_exp=False, dvcyaml=None, report=None,
-                                monitor_system=False)
-    for row in history:
-        live.step = int(row["step"])
-        for k, v in row.items():
-            if k != "step":
-                live.log_metric(f"train/{k}", v)
-    live.end()
-    strip_timestamps(live_dir)
-
-
-def strip_timestamps(live_dir: Path) -> None:
-    """Drop any ``timestamp`` column from dvclive .tsv files (dvclive 3 adds one on request)."""
-    for tsv in sorted(Path(live_dir).rglob("*.tsv")):
-        with open(tsv, newline="") as f:
-            rows = list(csv.reader(f, delimiter="\t"))
-        if not rows or "timestamp" not in rows[0]:
-            continue
-        j = rows[0].index("timestamp")
-        with open(tsv, "w", newline="") as f:
-            csv.writer(f, delimiter="\t", lineterminator="\n").writerows([r[:j] + r[j + 1:] for r in rows])
-
-
-def _json(obj: Any) -> str:
-    return json.dumps(obj, indent=2, sort_keys=True) + "\n"
-
-
 # --------------------------------------------------------------------------- the loop
 @dataclass(frozen=True)
 class TrainResult:
@@ -345,6 +184,7 @@ def train(
     seeded from ``(seed, step)``.  ``stop_at`` stops after that many steps with a
     checkpoint but no final outputs (what an interrupted run leaves behind).
     """
+    cfg.validate("train")
     out_dir = Path(out_dir)
     ckpt_dir = Path(ckpt_dir) if ckpt_dir is not None else out_dir / "checkpoints"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -387,7 +227,7 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
             policy.load_state_dict(state["model"])
             optimizer.load_state_dict(state["optimizer"])
             scheduler.load_state_dict(state["scheduler"])
-            _set_rng_state(state["rng"])
+            set_rng_state(state["rng"])
             step, history = int(state["step"]), list(state["history"])
             window, window_n = dict(state["window"]), int(state["window_n"])
             log.info("resumed from %s (step %d)", ckpt, step)
@@ -395,17 +235,17 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
     end = cfg.steps if stop_at is None else min(cfg.steps, stop_at)
 
     def checkpoint() -> None:
-        path = _checkpoint_path(ckpt_dir, step)
+        path = checkpoint_path(ckpt_dir, step)
         save_checkpoint(path, {
             "format": CHECKPOINT_FORMAT, "step": step, "seed": seed, "config": cfg_dict, "dataset_len": len(dataset),
             "model": policy.state_dict(), "optimizer": optimizer.state_dict(),
-            "scheduler": scheduler.state_dict(), "rng": _rng_state(),
+            "scheduler": scheduler.state_dict(), "rng": rng_state(),
             "history": history, "window": window, "window_n": window_n,
         })
         for old in ckpt_dir.glob("step_*.pt"):
             if old != path:
                 old.unlink()
-        _write_live(out_dir / "live", history)  # curves so far, for watching a long run
+        write_live(out_dir / "live", history)  # curves so far, for watching a long run
 
     policy.train()
     t_loop, t_update, n_timed = time.perf_counter(), 0.0, 0
@@ -445,18 +285,18 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
 
     fp = save_weights(policy, out_dir / "model.safetensors")
     atomic_write_text(out_dir / "fingerprint.txt", fp + "\n")
-    _write_live(out_dir / "live", history)
+    write_live(out_dir / "live", history)
     total, n_trainable = param_counts(policy)
     final = {k: v for k, v in history[-1].items() if k != "step"}
-    atomic_write_text(out_dir / "metrics.json", _json({
+    atomic_write_text(out_dir / "metrics.json", dumps_json({
         "steps": cfg.steps, "seed": seed, "param_count": total, "trainable_param_count": n_trainable,
         "final_loss": final["total"], "final_losses": final, "fingerprint": fp,
     }))
     if n_timed or not (out_dir / "timing.json").is_file():  # a no-op rerun keeps the real timing
-        atomic_write_text(out_dir / "timing.json", _json({
+        atomic_write_text(out_dir / "timing.json", dumps_json({
             "steps_timed": n_timed, "resumed_from": resumed_from, "num_threads": cfg.num_threads,
             "wall_s": wall, "s_per_1k_steps": 1000 * wall / n_timed if n_timed else None,
             "update_s_per_1k_steps": 1000 * t_update / n_timed if n_timed else None,
         }))
-    atomic_write_text(out_dir / "train_config.json", _json({"seed": seed, "train": cfg_dict}))
+    atomic_write_text(out_dir / "train_config.json", dumps_json({"seed": seed, "train": cfg_dict}))
     return TrainResult(out_dir, step, True, resumed_from, fp, final)

@@ -16,7 +16,7 @@ import torch
 from torch.optim import Optimizer
 from torch.optim.lr_scheduler import LambdaLR
 
-from hypertasr.train.config import TrainConfig
+from hypertasr.config.train import TrainConfig
 
 
 class Lamb(Optimizer):

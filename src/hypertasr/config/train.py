@@ -1,9 +1,8 @@
 """Training configuration: one frozen dataclass shared by every variant and encoder stage.
 
-``TrainConfig`` checks itself in ``__post_init__``; an invalid value raises
-:class:`hypertasr.config.ParamsError` naming the key (``train.<field>``), so a
-bad params file fails before any model is built.  It nests inside other params
-sections under the name ``train`` and is read with ``hypertasr.config.from_dict``.
+It sits at ``train`` in params, inside ``progress_encoder`` and ``backbone`` as
+their ``train``, and is merged with ``variants.<name>`` overrides; ``validate(key)``
+names whichever of those keys holds the bad value.
 """
 
 from __future__ import annotations
@@ -11,15 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hypertasr.config import ParamsError
+from hypertasr.config.schema import checker
 
 OPTIMIZERS = ("adam", "adamw", "lamb")
 SCHEDULES = ("constant", "cosine")
-
-
-def _check(cond: bool, key: str, msg: str) -> None:
-    if not cond:
-        raise ParamsError(f"params key 'train.{key}': {msg}")
 
 
 @dataclass(frozen=True)
@@ -47,7 +41,8 @@ class TrainConfig:
     num_threads: int = 1
     """torch.set_num_threads during training; results change with it, so it is pinned."""
 
-    def __post_init__(self) -> None:
+    def validate(self, key: str = "train") -> None:
+        _check = checker(key)
         for name in ("steps", "batch_size", "warmup", "checkpoint_every", "log_every", "num_threads"):
             v = getattr(self, name)
             _check(isinstance(v, int) and not isinstance(v, bool), name, f"must be an integer, got {v!r}")

@@ -1,4 +1,4 @@
-"""Canonical tensor fingerprints.
+"""Canonical tensor fingerprints: the identity of weights, hashed from tensor contents.
 
 ``torch.save`` bytes are not a stable identity for weights (pickle layout,
 zip metadata).  A fingerprint hashes what matters instead: for every tensor,
@@ -13,6 +13,7 @@ import sys
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -40,8 +41,6 @@ def tensor_bytes(t: torch.Tensor) -> bytes:
         t = torch.view_as_real(t).reshape(-1)
     raw = t.view(torch.uint8).numpy().tobytes() if t.numel() else b""
     if sys.byteorder != "little" and t.element_size() > 1:  # pragma: no cover - no big-endian CI
-        import numpy as np
-
         raw = np.frombuffer(raw, dtype=np.uint8).reshape(-1, t.element_size())[:, ::-1].tobytes()
     return raw
 

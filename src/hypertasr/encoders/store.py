@@ -1,4 +1,4 @@
-"""Saving and loading frozen encoders: a safetensors state dict plus its config JSON.
+"""The frozen-encoder store: the registry of encoder kinds, saving and loading encoder folders.
 
 An encoder folder holds ``model.safetensors``, ``config.json`` (``kind``, the
 resolved config, the tensor fingerprint) and ``fingerprint.txt``.  Loading
@@ -10,16 +10,16 @@ weights and config only (sorted JSON keys, no timestamps).
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any, TypeVar
 
-from safetensors.torch import load_file
 from torch import nn
 
-from hypertasr.config import from_dict
-from hypertasr.train.fingerprint import fingerprint, param_counts
-from hypertasr.train.loop import atomic_write_text, save_weights
+from hypertasr.config.schema import from_dict
+from hypertasr.io.atomic import atomic_write_text
+from hypertasr.io.fingerprint import param_counts
+from hypertasr.io.jsonfile import read_json, write_json
+from hypertasr.io.weights import read_weights, save_weights
 
 FORMAT = 1
 ENCODERS: dict[str, type[nn.Module]] = {}
@@ -79,10 +79,6 @@ def freeze(module: nn.Module) -> nn.Module:
     return module.eval()
 
 
-def _dumps(obj: Any) -> str:
-    return json.dumps(obj, indent=2, sort_keys=True) + "\n"
-
-
 def save_encoder(module: nn.Module, out_dir: str | Path) -> str:
     """Write ``module`` (a registered encoder) to ``out_dir``; returns its fingerprint."""
     kind = getattr(type(module), "kind", None)
@@ -94,7 +90,7 @@ def save_encoder(module: nn.Module, out_dir: str | Path) -> str:
     total, _ = param_counts(module)
     meta = {"format": FORMAT, "kind": kind, "config": dataclasses.asdict(module.config),
             "fingerprint": fp, "param_count": total}
-    atomic_write_text(out_dir / "config.json", _dumps(meta))
+    write_json(out_dir / "config.json", meta)
     atomic_write_text(out_dir / "fingerprint.txt", fp + "\n")
     return fp
 
@@ -105,18 +101,17 @@ def read_encoder_config(path: str | Path) -> dict[str, Any]:
     cfg_path = path / "config.json" if path.is_dir() else path
     if not cfg_path.is_file():
         raise FileNotFoundError(f"no encoder config at {cfg_path}")
-    return json.loads(cfg_path.read_text())
+    return read_json(cfg_path)
 
 
 def load_encoder(path: str | Path, kind: str | None = None, verify: bool = True) -> nn.Module:
     """Load a frozen encoder saved by :func:`save_encoder` from a local folder.
 
-    ``kind`` (optional) must match the saved kind.  With ``verify`` the loaded
+    The module of the saved kind must have been imported (importing it registers the kind;
+    ``encoders.frozen`` imports every kind of the project).  ``kind`` (optional) must match the
+    saved kind.  With ``verify`` the loaded
     tensors must reproduce the recorded fingerprint.
     """
-    import hypertasr.encoders.backbone  # noqa: F401 - registers the kinds
-    import hypertasr.encoders.vae  # noqa: F401
-
     path = Path(path)
     folder = path if path.is_dir() else path.parent
     meta = read_encoder_config(folder)
@@ -127,10 +122,5 @@ def load_encoder(path: str | Path, kind: str | None = None, verify: bool = True)
         raise ValueError(f"{folder}: expected an encoder of kind '{kind}', found '{saved}'")
     cls = ENCODERS[saved]
     module = cls(from_dict(cls.config_cls, meta["config"], saved))
-    state = load_file(str(folder / "model.safetensors"))
-    if verify:
-        got = fingerprint(state)
-        if got != meta["fingerprint"]:
-            raise ValueError(f"{folder}/model.safetensors: fingerprint {got} != recorded {meta['fingerprint']}")
-    module.load_state_dict(state)
+    module.load_state_dict(read_weights(folder / "model.safetensors", meta["fingerprint"] if verify else None))
     return freeze(module)

@@ -1,4 +1,4 @@
-"""Model sizes: one frozen dataclass, checked when built.
+"""Model sizes: one frozen dataclass (params ``model``), checked by ``validate``.
 
 The defaults are small enough for a 2-core CPU (a training step at batch 8 and
 128 x 128 images well under half a second for every variant); the paper's
@@ -9,14 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-__all__ = ["ModelConfig", "ModelConfigError"]
+from hypertasr.config.schema import checker
 
 SCHEDULES = ("scaled_linear", "cosine")
 PREDICTIONS = ("epsilon", "sample")
-
-
-class ModelConfigError(ValueError):
-    """A ModelConfig field out of range; the message names the field."""
 
 
 @dataclass(frozen=True)
@@ -117,10 +113,11 @@ class ModelConfig:
     collision_weight: float = 1.0
     """Weight of the ignore-collision loss."""
 
-    def __post_init__(self) -> None:
+    def validate(self, key: str = "model") -> None:
+        field_check = checker(key)
+
         def check(cond: bool, name: str, msg: str) -> None:
-            if not cond:
-                raise ModelConfigError(f"ModelConfig.{name}: {msg}, got {getattr(self, name)!r}")
+            field_check(cond, name, f"{msg}, got {getattr(self, name)!r}")
 
         b = self.scene_bounds
         check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hypertasr.io import read_json
+from hypertasr.io.jsonfile import read_json
 
 
 def episode_samples(keyposes_root: str | Path, task: str, episode: int) -> np.ndarray:

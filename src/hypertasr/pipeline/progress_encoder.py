@@ -1,0 +1,16 @@
+"""Body of the ``progress_encoder`` stage."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hypertasr.config.params import Params
+from hypertasr.data.dataset import keyframe_images
+from hypertasr.train.encoders import pretrain_encoder
+
+
+def run_progress_encoder(params: Params, keyposes_root: str | Path, out_dir: str | Path) -> str:
+    """Pretrain the progress VAE on every keyframe image and freeze it into ``out_dir``; returns its
+    fingerprint."""
+    return pretrain_encoder("progress_encoder", keyframe_images(params.tasks, keyposes_root),
+                            params.progress_encoder, params.seed, out_dir, params.profile)
