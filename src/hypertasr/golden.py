@@ -22,6 +22,8 @@ from pathlib import Path
 
 import yaml
 
+from hypertasr.io.jsonfile import read_json, write_json
+
 # Outputs that hold wall-clock measurements: not compared (their bytes change run to run).
 TIMING_PREFIXES = (
     "runs/timing/",
@@ -60,7 +62,7 @@ def file_hashes(repo: str | Path, stages: dict[str, dict[str, str]]) -> dict[str
         for path, md5 in outs.items():
             listing = cache / md5[:2] / md5[2:]
             if md5.endswith(".dir") and listing.is_file():
-                for entry in json.loads(listing.read_text()):
+                for entry in read_json(listing):
                     files[f"{path}/{entry['relpath']}"] = entry["md5"]
         out[stage] = dict(sorted(files.items()))
     return out
@@ -122,8 +124,7 @@ def host_record(root: str | Path) -> dict[str, str]:
 
 def load_golden(path: str | Path) -> list[dict]:
     """The entries of a golden file (one per platform class)."""
-    data = json.loads(Path(path).read_text())
-    return data["entries"]
+    return read_json(path)["entries"]
 
 
 def entry_for(entries: list[dict], cls: dict) -> dict | None:
@@ -137,7 +138,7 @@ def write_golden(path: str | Path, entry: dict) -> None:
     entries.append(entry)
     entries.sort(key=lambda e: json.dumps(e["platform"], sort_keys=True))
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"entries": entries}, indent=2, sort_keys=True) + "\n")
+    write_json(path, {"entries": entries})
 
 
 def diff_hashes(expected: dict, actual: dict) -> list[str]:

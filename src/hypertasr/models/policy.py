@@ -7,6 +7,8 @@ from abc import ABC, abstractmethod
 import torch
 from torch import Tensor, nn
 
+from hypertasr.io.fingerprint import param_counts
+
 __all__ = ["Policy", "count_parameters", "FrozenBackbone", "proprio"]
 
 
@@ -32,14 +34,8 @@ class Policy(nn.Module, ABC):
 
 def count_parameters(model: nn.Module, trainable_only: bool = False) -> int:
     """Number of parameter elements (shared tensors counted once)."""
-    seen: set[int] = set()
-    total = 0
-    for p in model.parameters():
-        if id(p) in seen or (trainable_only and not p.requires_grad):
-            continue
-        seen.add(id(p))
-        total += p.numel()
-    return total
+    total, trainable = param_counts(model)
+    return trainable if trainable_only else total
 
 
 class FrozenBackbone(nn.Module):

@@ -8,7 +8,7 @@ Inputs (paths relative to the repository root):
 - ``runs/eval/<variant>-<seed>/metrics.json``, ``episodes.csv`` and
   ``rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/oracle/metrics.json``;
-- ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.report.saliency`).
+- ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`).
 
 A missing or malformed file raises :class:`ResultsError` naming the file and the key.
 """
