@@ -66,6 +66,62 @@ stages:
         - keyposes
       outs:
         - data/keyposes/${item}
+  val_demos:
+    foreach: ${tasks}
+    do:
+      cmd: ${pins} python stages/demos.py --task ${item} --split val
+      deps:
+        - stages/demos.py
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/demos.py
+        - src/hypertasr/errors.py
+        - src/hypertasr/io
+        - src/hypertasr/models/__init__.py
+        - src/hypertasr/models/variants.py
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/demos.py
+        - src/hypertasr/sim
+        - src/hypertasr/stage.py
+      params:
+        - profile
+        - demos
+        - val
+      outs:
+        - data/val/demos/${item}
+  val_keyposes:
+    foreach: ${tasks}
+    do:
+      cmd: ${pins} python stages/keyposes.py --task ${item} --split val
+      deps:
+        - stages/keyposes.py
+        - data/val/demos/${item}
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/keyframes.py
+        - src/hypertasr/data/keyposes.py
+        - src/hypertasr/data/trajectories.py
+        - src/hypertasr/errors.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/io
+        - src/hypertasr/models/__init__.py
+        - src/hypertasr/models/variants.py
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/keyposes.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/colors.py
+        - src/hypertasr/sim/make.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/sim/tasks
+        - src/hypertasr/stage.py
+      params:
+        - profile
+        - keyposes
+      outs:
+        - data/val/keyposes/${item}
   dataset:
     cmd: ${pins} python stages/dataset.py
     deps:
@@ -127,6 +183,8 @@ stages:
       - src/hypertasr/__init__.py
       - src/hypertasr/config
       - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/augment.py
+      - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
@@ -161,6 +219,8 @@ stages:
       - src/hypertasr/__init__.py
       - src/hypertasr/config
       - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/augment.py
+      - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
@@ -201,6 +261,8 @@ stages:
       - src/hypertasr/__init__.py
       - src/hypertasr/config
       - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/augment.py
+      - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
@@ -223,6 +285,7 @@ stages:
       - src/hypertasr/train/live.py
       - src/hypertasr/train/loop.py
       - src/hypertasr/train/optim.py
+      - src/hypertasr/train/sampling.py
     params:
       - profile
       - tasks
@@ -230,6 +293,7 @@ stages:
       - model
       - train
       - train_augment_shift
+      - train_augment_yaw_deg
       - variants.${item.variant}
       - keyposes.image_size
       - progress_encoder.latent_dim
@@ -294,6 +358,8 @@ stages:
       - src/hypertasr/__init__.py
       - src/hypertasr/config
       - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/augment.py
+      - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
@@ -337,6 +403,68 @@ stages:
       # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
       - runs/eval/${item.variant}-${item.seed}
       - runs/timing/eval/${item.variant}-${item.seed}.csv
+  offline:
+    # The offline keypose metric on the held-out validation demos: no simulator, seconds per run.
+    matrix:
+      variant: ${train_runs.variants}
+      seed: ${train_runs.seeds}
+    cmd: ${pins} python stages/offline.py --variant ${item.variant} --seed ${item.seed}
+    deps:
+      - stages/offline.py
+      - runs/train/${item.variant}-${item.seed}
+      - data/val/keyposes
+      - data/language
+      - data/encoders/backbone
+      - data/encoders/progress_encoder
+      - src/hypertasr/__init__.py
+      - src/hypertasr/config
+      - src/hypertasr/data/__init__.py
+      - src/hypertasr/data/augment.py
+      - src/hypertasr/data/bounds.py
+      - src/hypertasr/data/dataset.py
+      - src/hypertasr/encoders/__init__.py
+      - src/hypertasr/encoders/backbone.py
+      - src/hypertasr/encoders/frozen.py
+      - src/hypertasr/encoders/language.py
+      - src/hypertasr/encoders/store.py
+      - src/hypertasr/encoders/vae.py
+      - src/hypertasr/errors.py
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/checks.py
+      - src/hypertasr/eval/executor.py
+      - src/hypertasr/eval/interface.py
+      - src/hypertasr/eval/maniskill_env.py
+      - src/hypertasr/eval/offline.py
+      - src/hypertasr/eval/policy_adapter.py
+      - src/hypertasr/eval/records.py
+      - src/hypertasr/eval/runner.py
+      - src/hypertasr/geometry.py
+      - src/hypertasr/io
+      - src/hypertasr/models
+      - src/hypertasr/pipeline/__init__.py
+      - src/hypertasr/pipeline/offline.py
+      - src/hypertasr/seeding.py
+      - src/hypertasr/sim/__init__.py
+      - src/hypertasr/sim/base.py
+      - src/hypertasr/sim/colors.py
+      - src/hypertasr/sim/make.py
+      - src/hypertasr/sim/registry.py
+      - src/hypertasr/sim/tasks
+      - src/hypertasr/stage.py
+    params:
+      - profile
+      - tasks
+      - offline
+      - scene_bounds
+      - model
+      - keyposes.image_size
+      - progress_encoder.latent_dim
+    outs:
+      - runs/offline/${item.variant}-${item.seed}/samples.csv
+      - runs/offline/${item.variant}-${item.seed}/config.json
+    metrics:  # `dvc metrics show` lists every run's offline hit rates
+      - runs/offline/${item.variant}-${item.seed}/metrics.json:
+          cache: true
   saliency:
     # Attention maps (paper Figure 3) of the variants the report shows.
     foreach: ${report.saliency_variants}
@@ -352,6 +480,8 @@ stages:
         - src/hypertasr/__init__.py
         - src/hypertasr/config
         - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/augment.py
+        - src/hypertasr/data/bounds.py
         - src/hypertasr/data/dataset.py
         - src/hypertasr/encoders/__init__.py
         - src/hypertasr/encoders/backbone.py
@@ -402,6 +532,7 @@ stages:
       - runs/train
       - runs/timing
       - runs/eval
+      - runs/offline
       - runs/oracle
       - runs/saliency
       - reports/tables/dataset.md

@@ -17,6 +17,9 @@ demos:
   seed_start: 10000000
   max_attempts: 60
   max_steps: 600
+val:
+  per_task: 5
+  seed_start: 30000000
 keyposes:
   image_size: 128
   stop_velocity: 0.1
@@ -99,6 +102,7 @@ train:
   checkpoint_every: 500
   log_every: 20
   num_threads: 2
+  sampling: task_balanced
 variants:
   gnfactor:
     optimizer: lamb
@@ -149,7 +153,14 @@ train_runs:
   - 3dda_hypertasr_theta_omega
   seeds:
   - 0
-train_augment_shift: 0.05
+train_augment_shift: 0.1
+train_augment_yaw_deg: 20.0
+offline:
+  hit_cm: 3.0
+  hit_cm_gripper_change: 1.5
+  hit_deg: 15.0
+  noop_cm: 1.0
+  noop_target_cm: 3.0
 eval:
   seeds:
   - 0

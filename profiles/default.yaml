@@ -9,6 +9,9 @@ demos:
   seed_start: 10000000  # demo seeds [1e7, 1e7 + max_attempts); eval seeds stay below 1e6
   max_attempts: 60
   max_steps: 600
+val:                    # held-out validation demos for the offline metric (val_demos@, val_keyposes@)
+  per_task: 5
+  seed_start: 30000000  # its own seed range, disjoint from the training demos' and the eval seeds
 keyposes:
   image_size: 128       # GNFactor's setting
   stop_velocity: 0.1
@@ -64,6 +67,7 @@ train:                  # shared by every variant
   log_every: 20
   num_threads: 2        # both cores; 2 threads are bit-reproducible run to run here, but their
                         # weights differ from 1 thread's (summation order), so the toy keeps 1
+  sampling: task_balanced  # every task gets the same share of updates, whatever its demos' length
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
                         # Adam 1e-4), which at 1500 steps left translation unlearned, and 4000 steps
                         # for the point-cloud paradigm, which at 1500 fit the demos but never succeeded
@@ -83,7 +87,14 @@ train_runs:
              gnfactor_hypertasr_theta_omega, 3dda, 3dda_transformer, 3dda_hypertasr,
              3dda_hypertasr_tau, 3dda_hypertasr_theta_omega]
   seeds: [0]
-train_augment_shift: 0.05   # metres; PerAct/GNFactor translation augmentation
+train_augment_shift: 0.10   # metres per axis, then (first) a turn of up to 20 degrees about the
+train_augment_yaw_deg: 20.0 # vertical axis through the workspace centre: RVT's scene augmentation
+offline:                # the offline keypose metric (offline@<variant>-<seed>) on the validation demos
+  hit_cm: 3.0           # a hit: within 3 cm of the target keypose,
+  hit_cm_gripper_change: 1.5  # 1.5 cm where the gripper opens or closes,
+  hit_deg: 15.0         # within 15 degrees (the gripper's 180-degree symmetry allowed), gripper right
+  noop_cm: 1.0          # a no-op: within 1 cm of the current pose ...
+  noop_target_cm: 3.0   # ... while the target is more than 3 cm away
 eval:                   # closed-loop evaluation (eval@<variant>-<seed>) and the oracle
   seeds: [0, 1, 2, 3, 4]  # the paper: 5 eval seeds
   # The paper: 25.  Here 3, so that 10 variants x 5 seeds x 10 tasks x 3 = 1500 episodes fit the

@@ -3,6 +3,8 @@ profile: toy
 demos:
   per_task: 2
   max_attempts: 10
+val:
+  per_task: 1
 keyposes:
   image_size: 64
 progress_encoder:

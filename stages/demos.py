@@ -1,7 +1,8 @@
-"""Stage demos@<task>: record demonstrations of one task by motion planning.
+"""Stage demos@<task> (and val_demos@<task>): record demonstrations of one task by motion planning.
 
-Reads params `demos` and `profile`; writes data/demos/<task>/ (ManiSkill
-trajectory .h5 + .json with env states, and episodes.json metadata).
+Reads params `demos` and `profile` (with `--split val`, also `val`: the held-out validation demos,
+on their own seeds); writes data/demos/<task>/ (data/val/demos/<task>/): ManiSkill trajectory
+.h5 + .json with env states, and episodes.json metadata.
 """
 
 from hypertasr import stage
@@ -10,13 +11,16 @@ from hypertasr import stage
 def main() -> None:
     p = stage.parser(__doc__)
     p.add_argument("--task", required=True, help="suite task name (see `tasks` in params)")
-    p.add_argument("--out", default=None, help="output folder (default: data/demos/<task>)")
+    p.add_argument("--split", choices=("train", "val"), default="train",
+                   help="train: the training demos; val: the held-out validation demos (default: train)")
+    p.add_argument("--out", default=None, help="output folder (default: data/demos/<task>, or data/val/demos/<task>)")
     args = p.parse_args()
     params = stage.load(args, task=args.task)
     # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
     from hypertasr.pipeline.demos import run_demos
 
-    run_demos(params, args.task, args.out or f"data/demos/{args.task}")
+    root = "data/demos" if args.split == "train" else "data/val/demos"
+    run_demos(params, args.task, args.out or f"{root}/{args.task}", args.split)
 
 
 if __name__ == "__main__":

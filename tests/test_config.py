@@ -52,6 +52,10 @@ def test_profiles_validate():
         ({"scene_bounds": [0, 0, 0, -1, 1, 1]}, "scene_bounds"),
         ({"model__voxel_size": 10}, "model.voxel_size"),
         ({"report__rollout_variant": "perceiver"}, "report.rollout_variant"),
+        ({"val__per_task": 0}, "val.per_task"),
+        ({"val__seed_start": 10_500_000}, "val.seed_start"),
+        ({"val__per_task": 50}, "demos.max_attempts"),
+        ({"offline__hit_deg": 0}, "offline.hit_deg"),
     ],
 )
 def test_bad_params_name_the_key(tmp_path, override, key):

@@ -67,11 +67,18 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     return quat_canonical(out).reshape(*batch, 4)
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b of (..., 4) wxyz quaternions."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
-    return np.stack(
+def quat_multiply(a: Q, b: Q) -> Q:
+    """Hamilton product a * b of (..., 4) wxyz quaternions: numpy (in float64) or torch (in the
+    tensors' dtype)."""
+    if isinstance(a, torch.Tensor):
+        aw, ax, ay, az = a.unbind(-1)
+        bw, bx, by, bz = b.unbind(-1)
+        stack = torch.stack
+    else:
+        aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
+        bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
+        stack = np.stack
+    return stack(
         [
             aw * bw - ax * bx - ay * by - az * bz,
             aw * bx + ax * bw + ay * bz - az * by,

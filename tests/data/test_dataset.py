@@ -12,12 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from hypertasr.data.dataset import (
-    BATCH_KEYS,
-    DEFAULT_SCENE_BOUNDS,
-    KeyposeDataset,
-    augment_translation,
-)
+from hypertasr.data.augment import augment_translation, augment_yaw
+from hypertasr.data.dataset import BATCH_KEYS, DEFAULT_SCENE_BOUNDS, KeyposeDataset
 from hypertasr.encoders.language import DIM, EmbeddingTable, write_embeddings
 from hypertasr.geometry import depth_to_world
 from hypertasr.io import write_json
@@ -42,6 +38,7 @@ CONTRACT = {  # key: (shape without B, dtype), from docs/contracts.md
     "lang_emb": ((DIM,), torch.float32), "target_pos": ((3,), torch.float32),
     "target_quat": ((4,), torch.float32), "target_open": ((1,), torch.float32),
     "target_ignore_collision": ((1,), torch.float32), "task_index": ((), torch.int64),
+    "progress": ((), torch.int64),
 }
 
 
@@ -438,3 +435,45 @@ def test_error_non_unit_quaternion(work):
     np.save(work[0] / "StackCube" / "target_pose.npy", pose)
     with pytest.raises(ValueError, match=r"task 'StackCube'.*target_pose\.npy sample 1 has a quaternion of norm 2"):
         KeyposeDataset(work[0], list(TASKS), work[1])
+
+
+def _camera_coords(batch):
+    """Each pixel's point in camera coordinates: what the camera sees, wherever the world is."""
+    ext, pts = batch["extrinsics"], batch["points"]
+    return torch.einsum("bij,bjhw->bihw", ext[:, :3, :3], pts) + ext[:, :3, 3, None, None]
+
+
+def test_yaw_turns_the_scene_the_camera_and_the_poses_together(ds):
+    from hypertasr.geometry import quat_multiply
+
+    batch = ds.get_batch([0, 1, 6])
+    out = augment_yaw(batch, make_generator(2, 0, "augment"), 30.0, BOUNDS)
+    turned = ~torch.isclose(out["target_pos"], batch["target_pos"]).all(-1)
+    assert turned.any()
+    both = batch["valid"] & out["valid"]
+    torch.testing.assert_close(_camera_coords(out)[both.expand(-1, 3, -1, -1)],
+                               _camera_coords(batch)[both.expand(-1, 3, -1, -1)], atol=1e-5, rtol=0)
+    # distances between the gripper, the target and the scene's points are kept
+    d = lambda b: (b["target_pos"] - b["gripper_pose"][:, :3]).norm(dim=-1)  # noqa: E731
+    torch.testing.assert_close(d(out), d(batch), atol=1e-5, rtol=0)
+    # orientations turn by the same angle about z and stay canonical (w >= 0)
+    assert (out["target_quat"][:, 0] >= 0).all() and (out["gripper_pose"][:, 3] >= 0).all()
+    rel = lambda b: quat_multiply(b["gripper_pose"][:, 3:] * torch.tensor([1, -1, -1, -1]), b["target_quat"])  # noqa: E731
+    torch.testing.assert_close(rel(out).abs(), rel(batch).abs(), atol=1e-5, rtol=0)
+    assert torch.equal(augment_yaw(batch, make_generator(2, 0, "augment"), 30.0, BOUNDS)["points"], out["points"])
+    for k in ("rgb", "lang_emb", "target_open", "progress"):
+        assert torch.equal(out[k], batch[k])
+
+
+def test_yaw_keeps_targets_inside_and_zero_is_identity(ds):
+    batch = ds.get_batch([0, 1])
+    same = augment_yaw(batch, make_generator(0, 0, "augment"), 0.0, BOUNDS)
+    for k in ("points", "extrinsics", "gripper_pose", "target_pos", "target_quat"):
+        torch.testing.assert_close(same[k], batch[k], atol=1e-6, rtol=0)
+    lo = torch.minimum(batch["target_pos"][0], batch["gripper_pose"][0, :3]) - 1e-4
+    hi = torch.maximum(batch["target_pos"][0], batch["gripper_pose"][0, :3]) + 1e-4
+    tight = (*lo.tolist(), *hi.tolist())  # a box just around one sample's gripper and target
+    out = augment_yaw(batch, make_generator(0, 0, "augment"), 90.0, tight)
+    torch.testing.assert_close(out["target_pos"][0], batch["target_pos"][0])  # a turn would leave the box
+    with pytest.raises(ValueError, match="max_yaw_deg"):
+        augment_yaw(batch, make_generator(0, 0, "augment"), 200.0, BOUNDS)

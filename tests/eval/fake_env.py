@@ -61,6 +61,8 @@ class FakeEnv:
         crosses = (self.pos[0] - 0.5) * (target[0] - 0.5) <= 0 and abs(target[1]) < 0.2
         if crosses and not ignore_collision:
             return MoveResult(ok=False, reason=NO_PLAN, detail="RRT Failed. Timeout")
+        if np.allclose(target, self.pos, atol=1e-9):
+            return MoveResult(ok=True, planner="none")  # already there: the executor skips the move
         self.pos = target
         self.steps += 10
         self._times["simulation"] += 1e-3

@@ -14,6 +14,7 @@ from hypertasr.eval.interface import (
     NO_PLAN,
     PHASES,
     SIM_ERROR,
+    STUCK,
     UNREACHABLE,
     EvalEnv,
     Keypose,
@@ -87,10 +88,28 @@ def test_success():
     assert res.wall_time >= res.times["policy"]
 
 
+class Dither(GoalPolicy):
+    """Never closes and never asks for the same pose twice."""
+
+    def act(self, obs, instruction):
+        self.t += 1
+        return Keypose(obs.points[0, 0].astype(np.float64) + [0.01 * self.t, 0, 0], Q, True, True)
+
+
 def test_keypose_limit():
-    env = FakeEnv()
-    res = run_episode(env, GoalPolicy(close=False), seed=3, max_keyposes=4)
+    res = run_episode(FakeEnv(), Dither(), seed=3, max_keyposes=4)
     assert not res.success and res.failure_reason == KEYPOSE_LIMIT and res.keyposes_used == 4
+
+
+def test_a_policy_repeating_a_skipped_keypose_is_stopped_as_stuck():
+    # Keypose 2 reaches the goal open; 3 and 4 ask for the same pose and gripper: both skipped.
+    res = run_episode(FakeEnv(), GoalPolicy(close=False), seed=3, max_keyposes=25)
+    assert res.failure_reason == STUCK and res.keyposes_used == 4 and res.planners[-2:] == ["none", "none"]
+    assert "no motion and no gripper change" in res.detail
+    # One skipped keypose is not enough: a gripper change right after it is progress.
+    closes = Scripted(kp(0.3, open=True), kp(0.3, open=True), kp(0.3, open=False), kp(0.31, open=False))
+    res = run_episode(FakeEnv(), closes, seed=0, max_keyposes=4)
+    assert res.failure_reason == KEYPOSE_LIMIT and res.planners == ["screw", "none", "none", "screw"]
 
 
 def test_no_plan_found_respects_the_collision_flag():
@@ -98,7 +117,7 @@ def test_no_plan_found_respects_the_collision_flag():
     blocked = run_episode(FakeEnv(), Scripted(kp(0.8, ignore=False)), seed=0, max_keyposes=5)
     assert blocked.failure_reason == NO_PLAN and blocked.keyposes_used == 1 and "RRT" in blocked.detail
     free = run_episode(FakeEnv(), Scripted(kp(0.8, ignore=True)), seed=0, max_keyposes=5)
-    assert free.failure_reason == KEYPOSE_LIMIT and free.keyposes_used == 5
+    assert free.failure_reason == STUCK and free.keyposes_used == 3 and free.planners[0] == "screw"
 
 
 def test_unreachable_pose_ends_the_episode():

@@ -97,3 +97,21 @@ def test_unknown_instruction_is_named(data):
     ad = PolicyAdapter(Recording(), EmbeddingTable(lang), None, F.BOUNDS, task_index=0)
     with pytest.raises(KeyError, match="fold the towel"):
         ad.act(observation(keys / list(F.TASKS)[0], 0), "fold the towel")
+
+
+def test_progress_counts_the_keyposes_of_the_episode_like_the_samples(data):
+    """The k-th keypose an episode asks for gets the progress input of a demo's k-th sample."""
+    keys, lang = data
+    task = list(F.TASKS)[1]
+    ds = KeyposeDataset(keys, list(F.TASKS), lang, scene_bounds=F.BOUNDS)
+    model = Recording()
+    ad = PolicyAdapter(model, EmbeddingTable(lang), None, F.BOUNDS, task_index=1)
+    text = F.TASKS[task][0][0]
+    ad.reset(0)
+    first = ds.task_range(task).start
+    for k in range(F.TASKS[task][0][1]):  # the samples of its first demo
+        ad.act(observation(keys / task, k), text)
+        assert model.batch["progress"].tolist() == ds.get_batch([first + k])["progress"].tolist() == [k]
+    ad.reset(1)
+    ad.act(observation(keys / task, 0), text)
+    assert model.batch["progress"].tolist() == [0]

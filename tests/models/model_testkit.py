@@ -96,4 +96,5 @@ def synthetic_batch(cfg: ModelConfig, batch_size: int, seed: int = 0, lang_len: 
         "target_open": (torch.rand(b, 1, generator=g) > 0.5).float(),
         "target_ignore_collision": (torch.rand(b, 1, generator=g) > 0.5).float(),
         "task_index": torch.randint(0, 10, (b,), generator=g),
+        "progress": torch.randint(0, 40, (b,), generator=g),
     }

@@ -1,5 +1,6 @@
 """Diffusion schedule and sampler, renderer geometry, attention, determinism."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -119,3 +120,18 @@ def test_training_uses_only_deterministic_ops(name, tiny_cfg, tiny_backbone, tin
         policy.predict(tiny_batch)
     finally:
         torch.use_deterministic_algorithms(False)
+
+
+def test_proprio_is_continuous_where_the_quaternion_flips_sign():
+    """Top-down grasps have w close to 0: a tilt of a fraction of a degree flips the canonical
+    (w >= 0) quaternion's sign; the proprio input (rotation matrix columns) does not jump."""
+    from hypertasr.models.policy import PROPRIO_DIM, proprio
+
+    tilt = 0.005  # radians, either side of w = 0
+    q = torch.tensor([[np.sin(tilt), 1.0, 0.0, 0.0], [-np.sin(tilt), 1.0, 0.0, 0.0]], dtype=torch.float32)
+    q = q / q.norm(dim=-1, keepdim=True)
+    canonical = torch.where(q[:, :1] < 0, -q, q)
+    assert (canonical[0] - canonical[1]).abs().max() > 1.9  # the raw input jumps
+    batch = {"gripper_pose": torch.cat([torch.zeros(2, 3), canonical], dim=-1), "gripper_open": torch.ones(2, 1)}
+    p = proprio(batch)
+    assert p.shape == (2, PROPRIO_DIM) and (p[0] - p[1]).abs().max() < 0.03

@@ -80,6 +80,19 @@ def _write_eval(folder: Path, variant: str, rates: dict[str, list[float]], train
                                     "success": round(succ, 4), "length": round(length, 4), "tasks": tasks})
 
 
+def _write_offline(folder: Path, variant: str, rates: dict[str, list[float]]) -> None:
+    """Offline metrics that track closed-loop success, except that the voxel variants' stack_cube
+    hit rate is inflated (a calibration below 1)."""
+    tasks = {}
+    for t in TASKS:
+        s = float(np.mean(rates[t]))
+        hit = min(1.0, 0.2 + 0.7 * s + (0.3 if variant.startswith("gnfactor") and t == "stack_cube" else 0.0))
+        tasks[t] = {"hit_rate": round(hit, 4), "open_loop_success": round(0.8 * s, 4),
+                    "gripper_accuracy": round(0.7 + 0.3 * s, 4), "noop_rate": round(0.3 * (1 - s), 4),
+                    "pos_err_cm_median": round(6.0 - 4.0 * s, 4), "rot_err_deg_median": round(20.0 - 15.0 * s, 4)}
+    _json(folder / "metrics.json", {"variant": variant, "train_seed": 0, "profile": "fixture", "tasks": tasks})
+
+
 def _json(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
@@ -117,6 +130,7 @@ def main() -> None:
         (live / "total.tsv").write_text("step\ttotal\n" + "".join(f"{10 * i}\t{x}\n" for i, x in enumerate(losses)))
         _json(runs / "timing" / f"{v}-0.json", {"s_per_1k_steps": SECONDS[v], "wall_s": SECONDS[v] / 25})
         _write_eval(runs / "eval" / f"{v}-0", v, rates, 0)
+        _write_offline(runs / "offline" / f"{v}-0", v, rates)
     _write_eval(runs / "oracle", "oracle", ORACLE, None)
     # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
     # (the eval stage's layout: rollouts/<task>_<kind>/frames.npy)

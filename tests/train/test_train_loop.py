@@ -11,7 +11,8 @@ from hypertasr.io.weights import load_weights
 from hypertasr.seeding import step_seed
 from hypertasr.train.checkpoint import latest_checkpoint
 from hypertasr.train.live import strip_timestamps
-from hypertasr.train.loop import BatchOrder, train, update_step
+from hypertasr.train.loop import train, update_step
+from hypertasr.train.sampling import BalancedBatchOrder, BatchOrder
 
 DETERMINISTIC = ["model.safetensors", "fingerprint.txt", "metrics.json", "train_config.json",
                  "live/metrics.json", "live/plots/metrics/train/total.tsv", "live/plots/metrics/train/mse.tsv",
@@ -134,6 +135,18 @@ def test_batch_order_covers_each_epoch_and_is_stateless():
     assert torch.equal(BatchOrder(10, 4, 1).indices(3), order.indices(3))
     assert not torch.equal(BatchOrder(10, 4, 2).indices(0), order.indices(0))
     assert step_seed(1, 2, "x") == step_seed(1, 2, "x") != step_seed(1, 3, "x")
+
+
+def test_task_balanced_order_gives_every_task_the_same_share():
+    groups = np.array([0] * 2 + [1] * 10 + [2] * 4)  # a short, a long and a middle task
+    order = BalancedBatchOrder(groups, batch_size=6, seed=3)
+    seen = torch.cat([order.indices(s) for s in range(20)]).numpy()  # 120 draws
+    assert np.bincount(groups[seen]).tolist() == [40, 40, 40]
+    # each task walks through all its samples before repeating one
+    long_task = [i for i in seen if groups[i] == 1]
+    assert sorted(long_task[:10]) == list(range(2, 12)) and sorted(long_task[10:20]) == list(range(2, 12))
+    assert torch.equal(BalancedBatchOrder(groups, 6, 3).indices(7), order.indices(7))  # stateless
+    assert not torch.equal(BalancedBatchOrder(groups, 6, 4).indices(7), order.indices(7))
 
 
 def test_update_step_contract():

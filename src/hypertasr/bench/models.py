@@ -51,7 +51,8 @@ import torch
 import yaml
 
 from hypertasr.config import Params, ParamsError, from_dict, load_params
-from hypertasr.data.dataset import augment_translation, build_dataset
+from hypertasr.data.augment import augment_scene
+from hypertasr.data.dataset import build_dataset
 from hypertasr.encoders.backbone import ResNetBackbone
 from hypertasr.encoders.vae import load_progress_encoder
 from hypertasr.geometry import quat_canonical
@@ -59,8 +60,9 @@ from hypertasr.io.fingerprint import param_counts
 from hypertasr.models.builder import build_policy
 from hypertasr.models.variants import get_variant
 from hypertasr.seeding import make_generator, seed_globals, seeded
-from hypertasr.train.loop import BatchOrder, collate, update_step
+from hypertasr.train.loop import collate, update_step
 from hypertasr.train.optim import build_optimizer, build_scheduler
+from hypertasr.train.sampling import BatchOrder
 
 BASELINE = {"voxel": "gnfactor", "pointcloud": "3dda"}
 """The baseline each paradigm's variants are compared with."""
@@ -162,6 +164,7 @@ def synthetic_batch(mcfg, batch_size: int, lang_len: int, num_tasks: int, seed: 
         "target_open": (torch.rand(b, 1, generator=g) > 0.5).float(),
         "target_ignore_collision": (torch.rand(b, 1, generator=g) > 0.5).float(),
         "task_index": torch.randint(0, num_tasks, (b,), generator=g),
+        "progress": torch.randint(0, mcfg.progress_steps, (b,), generator=g),
     }
 
 
@@ -200,11 +203,11 @@ def batch_source(params, mcfg, batch_size: int, seed: int) -> tuple[str, Callabl
         def fetch(step: int) -> dict:
             return fixed
 
-    shift = params.train_augment_shift
-    augment = (functools.partial(augment_translation, max_shift=shift, scene_bounds=tuple(params.scene_bounds))
-               if shift else None)
+    shift, yaw = params.train_augment_shift, params.train_augment_yaw_deg
+    augment = (functools.partial(augment_scene, max_shift=shift, max_yaw_deg=yaw,
+                                 scene_bounds=tuple(params.scene_bounds)) if shift or yaw else None)
     if augment is not None:
-        desc += f", translation augmentation {shift:g} m"
+        desc += f", scene augmentation {shift:g} m, {yaw:g} deg"
 
     def batch(step: int) -> dict:
         b = fetch(step)

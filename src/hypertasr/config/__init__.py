@@ -19,15 +19,17 @@ from hypertasr.config.sections import (
     EvalParams,
     KeyposeParams,
     LanguageParams,
+    OfflineParams,
     ReportParams,
     TrainRuns,
+    ValParams,
     max_episode_seed,
 )
 from hypertasr.config.train import TrainConfig
 
 __all__ = [
     "EPISODES_PER_SEED", "EPISODE_SEED_LIMIT", "SEEDS_LIMIT", "BackboneConfig", "DemoParams", "EvalParams",
-    "KeyposeParams", "LanguageParams", "ModelConfig", "Params", "ParamsError", "ReportParams",
-    "TorchvisionBackboneConfig", "TrainConfig", "TrainRuns", "VAEConfig", "check", "checker", "from_dict",
+    "KeyposeParams", "LanguageParams", "ModelConfig", "OfflineParams", "Params", "ParamsError", "ReportParams",
+    "TorchvisionBackboneConfig", "TrainConfig", "TrainRuns", "VAEConfig", "ValParams", "check", "checker", "from_dict",
     "load_params", "max_episode_seed", "read_yaml", "to_dict",
 ]

@@ -26,6 +26,9 @@ class ModelConfig:
     """Width of the frozen MiniLM embeddings (tau and language tokens)."""
     psi_dim: int = 64
     """Width of the frozen progress-encoder latent psi_t."""
+    progress_steps: int = 32
+    """Keypose indices the progress embedding tells apart (both paradigms; later keyposes share
+    the last entry): which step of the task the policy is at."""
 
     # --- voxel paradigm (GNFactor-style) --------------------------------------
     voxel_size: int = 16

@@ -13,12 +13,15 @@ from hypertasr.config.model import ModelConfig
 from hypertasr.config.schema import check as _check
 from hypertasr.config.schema import from_dict, read_yaml, to_dict
 from hypertasr.config.sections import (
+    DEMO_SEED_SPAN,
     DemoParams,
     EvalParams,
     KeyposeParams,
     LanguageParams,
+    OfflineParams,
     ReportParams,
     TrainRuns,
+    ValParams,
     max_episode_seed,
 )
 from hypertasr.config.train import TrainConfig
@@ -31,6 +34,8 @@ class Params:
     tasks: tuple[str, ...] = ()
     """Tasks of the suite to run (see hypertasr.sim.suite.TASKS)."""
     demos: DemoParams = field(default_factory=DemoParams)
+    val: ValParams = field(default_factory=ValParams)
+    """The held-out validation demos of the offline metric (val_demos@, val_keyposes@, offline@)."""
     keyposes: KeyposeParams = field(default_factory=KeyposeParams)
     seed: int = 0
     """Seed of the encoder pretraining stages (progress_encoder, backbone)."""
@@ -49,6 +54,11 @@ class Params:
     train_runs: TrainRuns = field(default_factory=TrainRuns)
     train_augment_shift: float = 0.0
     """Max random scene translation (metres) per axis during training; 0 disables."""
+    train_augment_yaw_deg: float = 0.0
+    """Max random scene rotation (degrees) about the vertical axis through the workspace centre
+    during training, before the translation; 0 disables."""
+    offline: OfflineParams = field(default_factory=OfflineParams)
+    """The offline keypose metric on the validation demos (offline@<variant>-<seed>)."""
     eval: EvalParams = field(default_factory=EvalParams)
     """Closed-loop evaluation of every trained run (eval@<variant>-<seed>) and the oracle."""
     report: ReportParams = field(default_factory=ReportParams)
@@ -60,10 +70,20 @@ class Params:
         _check(self.profile.replace("_", "").isalnum(), "profile", f"must be a plain name, got {self.profile!r}")
         _check(0 <= self.train_augment_shift <= 0.5, "train_augment_shift",
                f"must be in [0, 0.5], got {self.train_augment_shift}")
+        _check(0 <= self.train_augment_yaw_deg <= 180, "train_augment_yaw_deg",
+               f"must be in [0, 180], got {self.train_augment_yaw_deg}")
         top = max_episode_seed(self.eval.seeds, self.eval.episodes_per_task)
         _check(top < self.demos.seed_start, "eval.seeds",
                f"episode seeds reach {top}, which overlaps the demo seeds (>= demos.seed_start = "
                f"{self.demos.seed_start})")
+        _check(abs(self.val.seed_start - self.demos.seed_start) >= DEMO_SEED_SPAN, "val.seed_start",
+               f"must be at least {DEMO_SEED_SPAN} away from demos.seed_start ({self.demos.seed_start}) so "
+               f"validation and training demos never share a seed, got {self.val.seed_start}")
+        _check(top < self.val.seed_start, "eval.seeds",
+               f"episode seeds reach {top}, which overlaps the validation seeds (>= val.seed_start = "
+               f"{self.val.seed_start})")
+        _check(self.demos.max_attempts >= self.val.per_task, "demos.max_attempts",
+               f"must be >= val.per_task ({self.val.per_task}), got {self.demos.max_attempts}")
         if self.train_runs.variants:
             self.report.check_against(self.tasks, self.train_runs)
         b = self.scene_bounds
@@ -83,6 +103,15 @@ class Params:
             _check(k in base, f"variants.{variant}.{k}", f"unknown key; known: {', '.join(sorted(base))}")
         merged = {**base, **self.variants.get(variant, {})}
         return from_dict(type(self.train), merged, f"variants.{variant}")
+
+    def demo_params(self, split: str) -> DemoParams:
+        """The demo settings of ``split``: ``train`` (params ``demos``) or ``val`` (``demos`` with
+        ``val``'s count and seeds)."""
+        if split == "train":
+            return self.demos
+        if split == "val":
+            return dataclasses.replace(self.demos, per_task=self.val.per_task, seed_start=self.val.seed_start)
+        raise ValueError(f"unknown demo split {split!r}; known: train, val")
 
     def model_config(self) -> ModelConfig:
         """`model` with scene_bounds, image size and psi width taken from their own params."""

@@ -35,6 +35,45 @@ class DemoParams:
         _check(50 <= self.max_steps <= 5000, f"{key}.max_steps", f"must be in [50, 5000], got {self.max_steps}")
 
 
+DEMO_SEED_SPAN = 1_000_000
+"""A demo split's seeds live in [seed_start, seed_start + DEMO_SEED_SPAN)."""
+
+
+@dataclass(frozen=True)
+class ValParams:
+    per_task: int = 5
+    """Held-out validation demos per task (stages val_demos@ and val_keyposes@): recorded by the
+    same code as the training demos, on their own seeds, for the offline metric only."""
+    seed_start: int = 30_000_000
+    """First validation demo seed; the validation seeds, the training demo seeds and the eval
+    seeds are three disjoint ranges."""
+
+    def validate(self, key: str) -> None:
+        _check(1 <= self.per_task <= 1000, f"{key}.per_task", f"must be in [1, 1000], got {self.per_task}")
+        _check(self.seed_start >= 1_000_000, f"{key}.seed_start",
+               f"must be >= 1000000 so validation seeds never meet eval seeds, got {self.seed_start}")
+
+
+@dataclass(frozen=True)
+class OfflineParams:
+    hit_cm: float = 3.0
+    """A prediction is a hit within this distance of the target keypose (cm) ..."""
+    hit_cm_gripper_change: float = 1.5
+    """... or within this one at keyposes where the gripper opens or closes (a grasp needs it) ..."""
+    hit_deg: float = 15.0
+    """... with a rotation error up to this (degrees, the gripper's 180-degree symmetry allowed)
+    and the right gripper state."""
+    noop_cm: float = 1.0
+    """A no-op: the prediction is within this distance of the current gripper position ..."""
+    noop_target_cm: float = 3.0
+    """... while the target is farther than this from it (the policy would not move)."""
+
+    def validate(self, key: str) -> None:
+        for name in ("hit_cm", "hit_cm_gripper_change", "hit_deg", "noop_cm", "noop_target_cm"):
+            v = getattr(self, name)
+            _check(0 < v <= 100, f"{key}.{name}", f"must be in (0, 100], got {v}")
+
+
 @dataclass(frozen=True)
 class KeyposeParams:
     image_size: int = 128

@@ -14,6 +14,7 @@ from hypertasr.config.schema import checker
 
 OPTIMIZERS = ("adam", "adamw", "lamb")
 SCHEDULES = ("constant", "cosine")
+SAMPLINGS = ("uniform", "task_balanced")
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,9 @@ class TrainConfig:
     """Log the mean of each loss component over this many steps to dvclive."""
     num_threads: int = 1
     """torch.set_num_threads during training; results change with it, so it is pinned."""
+    sampling: str = "uniform"
+    """uniform: every sample once per epoch; task_balanced: every task as often as every other
+    (the batch slots cycle through the tasks), so long tasks do not take most of the updates."""
 
     def validate(self, key: str = "train") -> None:
         _check = checker(key)
@@ -63,3 +67,5 @@ class TrainConfig:
         _check(self.checkpoint_every >= 1, "checkpoint_every", f"must be >= 1, got {self.checkpoint_every}")
         _check(self.log_every >= 1, "log_every", f"must be >= 1, got {self.log_every}")
         _check(1 <= self.num_threads <= 64, "num_threads", f"must be in [1, 64], got {self.num_threads}")
+        _check(self.sampling in SAMPLINGS, "sampling",
+               f"unknown sampling '{self.sampling}'; known: {', '.join(SAMPLINGS)}")

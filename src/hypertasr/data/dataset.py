@@ -13,7 +13,7 @@ lies inside ``scene_bounds`` (bounds inclusive, as in ``models.voxelize``);
 ``points`` and ``depth`` are 0 wherever ``valid`` is False, so "invalid"
 means one thing throughout a batch.
 
-:func:`augment_translation` is the PerAct/GNFactor translation augmentation,
+:func:`~hypertasr.data.augment.augment_scene` is the PerAct/GNFactor scene augmentation,
 shaped for the training loop's ``augment(batch, generator)`` hook.
 """
 
@@ -29,6 +29,8 @@ import torch
 from torch import Tensor, nn
 
 from hypertasr.config.params import Params
+from hypertasr.data.augment import augment_scene
+from hypertasr.data.bounds import DEFAULT_SCENE_BOUNDS, check_bounds, inside_bounds
 from hypertasr.encoders.language import EmbeddingTable
 from hypertasr.geometry import quat_canonical
 from hypertasr.io.jsonfile import read_json
@@ -38,44 +40,24 @@ __all__ = [
     "DEFAULT_SCENE_BOUNDS",
     "REQUIRED_FIELDS",
     "KeyposeDataset",
-    "augment_translation",
     "image_batch",
 ]
 
-DEFAULT_SCENE_BOUNDS: tuple[float, ...] = (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
-"""Same as ``ModelConfig.scene_bounds`` (a test keeps them equal); kept here so
-that ``data`` does not import ``models``."""
-
 REQUIRED_FIELDS = (
     "rgb", "depth", "points", "intrinsics", "extrinsics", "gripper_pose", "gripper_open",
-    "target_pose", "target_open", "target_ignore_collision", "episode",
+    "target_pose", "target_open", "target_ignore_collision", "episode", "keypose_index",
 )
-"""The sample files a task folder must hold (keyposes.py also writes frame,
-keypose_index and variation, which a batch does not need)."""
+"""The sample files a task folder must hold (keyposes.py also writes frame and variation,
+which a batch does not need)."""
 
 _IMAGE_FIELDS = {"rgb": (3,), "depth": (), "points": (3,)}  # field -> trailing shape
 
 BATCH_KEYS = (
     "rgb", "depth", "points", "valid", "intrinsics", "extrinsics", "gripper_pose", "gripper_open",
     "lang_tokens", "lang_mask", "lang_emb", "target_pos", "target_quat", "target_open",
-    "target_ignore_collision", "task_index",
+    "target_ignore_collision", "task_index", "progress",
 )
 """Every key of a batch except ``psi`` (present only with a progress encoder)."""
-
-
-def _check_bounds(scene_bounds: Sequence[float]) -> tuple[float, ...]:
-    b = tuple(float(x) for x in scene_bounds)
-    if len(b) != 6 or not all(b[i] < b[i + 3] for i in range(3)):
-        raise ValueError(f"scene_bounds must be (x_min, y_min, z_min, x_max, y_max, z_max) with min < max, "
-                         f"got {tuple(scene_bounds)}")
-    return b
-
-
-def _inside(points: Tensor, scene_bounds: Sequence[float]) -> Tensor:
-    """points (B, 3, H, W) -> (B, 1, H, W) bool: inside the bounds, inclusive."""
-    b = torch.as_tensor(scene_bounds, dtype=points.dtype, device=points.device)
-    lo, hi = b[:3].view(1, 3, 1, 1), b[3:].view(1, 3, 1, 1)
-    return ((points >= lo) & (points <= hi)).all(dim=1, keepdim=True)
 
 
 class KeyposeDataset:
@@ -112,7 +94,7 @@ class KeyposeDataset:
             raise ValueError(f"KeyposeDataset: duplicate tasks in {self.tasks}")
         self.root = Path(keyposes_root)
         self.language_dir = Path(language_dir)
-        self.scene_bounds = _check_bounds(scene_bounds)
+        self.scene_bounds = check_bounds(scene_bounds)
         self.progress_encoder = progress_encoder
         self.table = _load_table(self.language_dir)
 
@@ -157,6 +139,7 @@ class KeyposeDataset:
         self._target_ignore = torch.from_numpy(cat["target_ignore_collision"].astype(np.float32))[:, None]
         self._task_index = torch.from_numpy(
             np.repeat(np.arange(len(self.tasks), dtype=np.int64), counts))
+        self._progress = torch.from_numpy(cat["keypose_index"].astype(np.int64))
         self._lang_row = torch.from_numpy(np.concatenate(lang_rows))
         self._psi: Tensor | None = None
 
@@ -216,6 +199,7 @@ class KeyposeDataset:
             "target_open": self._target_open[ti],
             "target_ignore_collision": self._target_ignore[ti],
             "task_index": self._task_index[ti],
+            "progress": self._progress[ti],
         }
         if self._psi is not None:
             batch["psi"] = self._psi[ti]
@@ -283,9 +267,15 @@ class KeyposeDataset:
         return self._psi is not None
 
     # ------------------------------------------------------------------ augmentation, summary
-    def augmentation(self, max_shift: float | Sequence[float]):
-        """:func:`augment_translation` bound to this dataset's scene bounds: the loop's ``augment``."""
-        return functools.partial(augment_translation, max_shift=max_shift, scene_bounds=self.scene_bounds)
+    def augmentation(self, max_shift: float | Sequence[float], max_yaw_deg: float = 0.0):
+        """:func:`~hypertasr.data.augment.augment_scene` bound to this dataset's scene bounds: the
+        loop's ``augment``."""
+        return functools.partial(augment_scene, max_shift=max_shift, max_yaw_deg=max_yaw_deg,
+                                 scene_bounds=self.scene_bounds)
+
+    def groups(self) -> np.ndarray:
+        """(N,) int64: each sample's task index, the groups of task-balanced sampling."""
+        return self._task_index.numpy()
 
     def task_range(self, task: str) -> range:
         """Sample indices of ``task``."""
@@ -320,7 +310,7 @@ def image_batch(rgb: np.ndarray, depth: np.ndarray, points: np.ndarray,
     """
     depth_t = torch.from_numpy(np.ascontiguousarray(depth, dtype=np.float32))[:, None]
     points_t = torch.from_numpy(np.ascontiguousarray(points, dtype=np.float32)).permute(0, 3, 1, 2).contiguous()
-    valid = (depth_t > 0) & _inside(points_t, scene_bounds)
+    valid = (depth_t > 0) & inside_bounds(points_t, scene_bounds)
     return {
         "rgb": _float_rgb(np.ascontiguousarray(rgb)),
         "depth": torch.where(valid, depth_t, torch.zeros(())),
@@ -364,6 +354,7 @@ def _load_task(folder: Path, task: str) -> tuple[dict[str, np.ndarray], dict]:
         "rgb": (n, h, w, 3), "depth": (n, h, w), "points": (n, h, w, 3), "intrinsics": (n, 3, 3),
         "extrinsics": (n, 4, 4), "gripper_pose": (n, 7), "gripper_open": (n,), "target_pose": (n, 7),
         "target_open": (n,), "target_ignore_collision": (n,), "episode": (n,),
+        "keypose_index": (n,),
     }
     for k, shape in expected.items():
         if arrays[k].shape != shape:
@@ -398,58 +389,6 @@ def _rescale_intrinsics(k: Tensor, stride: tuple[int, int], pick: tuple[int, int
 
 
 # --------------------------------------------------------------------------- augmentation
-def augment_translation(
-    batch: dict[str, Tensor],
-    generator: torch.Generator,
-    max_shift: float | Sequence[float],
-    scene_bounds: Sequence[float] = DEFAULT_SCENE_BOUNDS,
-) -> dict[str, Tensor]:
-    """Translate each sample's scene by a random offset (PerAct/GNFactor augmentation).
-
-    A per-sample offset ``t`` (B, 3) is drawn uniformly from ``[-max_shift, max_shift]``
-    per axis (a float, or one value per x, y, z; 0 switches an axis off), narrowed so
-    that the target position stays inside ``scene_bounds`` (PerAct resamples until it
-    does; on an axis where no offset can keep it inside, that axis is not shifted).
-    ``points``, ``gripper_pose[:, :3]`` and ``target_pos`` move by ``t``; the camera
-    moves with the scene (``extrinsics`` becomes ``E @ T(-t)``), so depth, rgb and
-    every ray stay consistent.  Points pushed out of the bounds become invalid (their
-    points and depth are zeroed).  Rotations, rgb and psi do not change.  The random
-    draws come from ``generator`` alone (on the CPU), so a seed fixes the result.
-    Returns a new dict; the input tensors are not modified.
-    """
-    bounds = _check_bounds(scene_bounds)
-    pts = batch["points"]
-    b, dev, dt = pts.shape[0], pts.device, pts.dtype
-    m = torch.as_tensor(max_shift, dtype=torch.float32).flatten()
-    if m.numel() == 1:
-        m = m.expand(3)
-    if m.numel() != 3 or bool((m < 0).any()):
-        raise ValueError(f"max_shift must be a non-negative float or 3 values (x, y, z), got {max_shift!r}")
-    u = torch.rand(b, 3, generator=generator, dtype=torch.float32)
-    lo = torch.tensor(bounds[:3], dtype=torch.float32)
-    hi = torch.tensor(bounds[3:], dtype=torch.float32)
-    target = batch["target_pos"].detach().float().cpu()
-    a = torch.maximum(-m, lo - target)
-    c = torch.minimum(m, hi - target)
-    shift = torch.where(a <= c, a + u * (c - a), torch.zeros(()))  # (B, 3)
-    shift = shift.to(device=dev, dtype=dt)
-
-    out = dict(batch)
-    moved = pts + shift[:, :, None, None]
-    valid = batch["valid"] & _inside(moved, bounds)
-    out["valid"] = valid
-    out["points"] = torch.where(valid, moved, torch.zeros((), dtype=dt, device=dev))
-    out["depth"] = torch.where(valid, batch["depth"], torch.zeros((), dtype=batch["depth"].dtype, device=dev))
-    out["target_pos"] = batch["target_pos"] + shift.to(batch["target_pos"].dtype)
-    grip = batch["gripper_pose"].clone()
-    grip[:, :3] = grip[:, :3] + shift.to(grip.dtype)
-    out["gripper_pose"] = grip
-    inv_t = torch.eye(4, dtype=batch["extrinsics"].dtype, device=dev).repeat(b, 1, 1)
-    inv_t[:, :3, 3] = -shift.to(inv_t.dtype)
-    out["extrinsics"] = batch["extrinsics"] @ inv_t
-    return out
-
-
 def build_dataset(params: Params, progress_encoder: nn.Module | None, keyposes_root: str | Path = "data/keyposes",
                   language_dir: str | Path = "data/language") -> KeyposeDataset:
     """The training dataset of ``params``: every task's keypose samples with psi precomputed by the

@@ -3,8 +3,11 @@
 Each step renders the front view, asks the policy for the next keypose, moves
 the arm there (respecting the keypose's ignore-collision flag), then sets the
 gripper and checks success.  The episode ends on success, on the first move
-that cannot be planned ("no plan found" / "pose unreachable"), or after
-``max_keyposes`` keyposes ("keypose limit").
+that cannot be planned ("no plan found" / "pose unreachable"), after
+``max_keyposes`` keyposes ("keypose limit"), or when the policy asks twice in a row
+for a keypose the executor skips, one it is already at with the gripper as it is
+("stuck": a deterministic policy sees the same observation again and repeats
+itself until the limit).
 
 An exception raised by the environment (a PhysX or planner error) ends the
 episode as a recorded "simulator error", never a crash of the evaluation.  An
@@ -22,9 +25,13 @@ from hypertasr.eval.interface import (
     KEYPOSE_LIMIT,
     PHASES,
     SIM_ERROR,
+    STUCK,
     EvalEnv,
     Policy,
 )
+
+STUCK_REPEATS = 2
+"""Skipped keyposes in a row that end an episode as "stuck"."""
 
 
 @dataclass
@@ -84,6 +91,7 @@ def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
         obs = _call_env(env.reset, seed, variation)
         var, instruction = int(_call_env(lambda: env.variation)), str(_call_env(lambda: env.instruction))
         policy.reset(seed)
+        skipped = 0
         while used < max_keyposes:
             t = time.perf_counter()
             kp = policy.act(obs, instruction)
@@ -97,6 +105,10 @@ def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
             _call_env(env.set_gripper, kp.open)
             if _call_env(env.success):
                 success, reason = True, ""
+                break
+            skipped = skipped + 1 if move.planner == "none" and kp.open == bool(obs.gripper_open > 0.5) else 0
+            if skipped >= STUCK_REPEATS:
+                reason, detail = STUCK, f"the last {skipped} keyposes asked for no motion and no gripper change"
                 break
             if used < max_keyposes:
                 obs = _call_env(env.observe)

@@ -20,7 +20,10 @@ NO_PLAN = "no plan found"
 UNREACHABLE = "pose unreachable"
 KEYPOSE_LIMIT = "keypose limit"
 SIM_ERROR = "simulator error"
-FAILURE_REASONS = ("", NO_PLAN, UNREACHABLE, KEYPOSE_LIMIT, SIM_ERROR)
+STUCK = "stuck"
+"""The policy asked, twice in a row, for a keypose the executor skips (already there, gripper
+unchanged): from an unchanged state a deterministic policy cannot get out of that loop."""
+FAILURE_REASONS = ("", NO_PLAN, UNREACHABLE, KEYPOSE_LIMIT, SIM_ERROR, STUCK)
 
 # Phases an episode's time is split into (EpisodeResult.times).
 PHASES = ("render", "policy", "planning", "simulation")

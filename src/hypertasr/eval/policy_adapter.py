@@ -54,9 +54,12 @@ class PolicyAdapter:
         self.progress_encoder = progress_encoder
         self.scene_bounds = tuple(float(x) for x in scene_bounds)
         self.task_index = int(task_index)
+        self.keyposes_done = 0
+        """Keyposes asked for since ``reset``: the progress input (a sample's ``keypose_index``)."""
 
     def reset(self, seed: int) -> None:
         torch.manual_seed(int(seed))
+        self.keyposes_done = 0
 
     def batch(self, obs: Observation, instruction: str) -> dict[str, Tensor]:
         """The model's input batch (B = 1) for ``obs`` under ``instruction``."""
@@ -76,6 +79,7 @@ class PolicyAdapter:
             "lang_mask": self.table.mask[[row]].bool(),
             "lang_emb": self.table.pooled[[row]].float(),
             "task_index": torch.tensor([self.task_index], dtype=torch.int64),
+            "progress": torch.tensor([self.keyposes_done], dtype=torch.int64),
         }
         if self.progress_encoder is not None:
             with torch.no_grad():
@@ -85,6 +89,7 @@ class PolicyAdapter:
     @torch.no_grad()
     def act(self, observation: Observation, instruction: str) -> Keypose:
         out = self.model.predict(self.batch(observation, instruction))
+        self.keyposes_done += 1
         return Keypose(position=out["position"][0].double().numpy(), quat_wxyz=out["quat"][0].double().numpy(),
                        open=bool(out["open"][0, 0] > 0.5),
                        ignore_collision=bool(out["ignore_collision"][0, 0] > 0.5))

@@ -29,7 +29,7 @@ from torch import Tensor, nn
 from hypertasr.config.model import ModelConfig
 from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps
 from hypertasr.models.layers import MLP, TransformerLayer, sinusoidal_embedding
-from hypertasr.models.policy import FrozenBackbone, Policy
+from hypertasr.models.policy import FrozenBackbone, Policy, ProgressEmbedding
 from hypertasr.models.rotation import quat_to_rot6d, rot6d_to_quat
 from hypertasr.models.voxelize import bounds_tensor
 
@@ -76,6 +76,7 @@ class PointCloudPolicy(Policy):
         self.feat_proj = nn.Linear(backbone.out_channels, d)
         self.lang_proj = nn.Linear(cfg.lang_dim, d)
         self.prop_emb = MLP(3 + 6 + 1, d, d)
+        self.progress_emb = ProgressEmbedding(cfg.progress_steps, d)
         self.scene_layers = nn.ModuleList(
             _CrossBlock(d, h, self_attention=True) for _ in range(cfg.pc_scene_layers))
         self.time_emb = MLP(d, d, d)
@@ -113,7 +114,8 @@ class PointCloudPolicy(Policy):
         tok = self.feat_proj(feat.flatten(2).transpose(1, 2))
         grip = batch["gripper_pose"]
         prop = self.prop_emb(torch.cat([self._norm_pos(grip[:, :3]), quat_to_rot6d(grip[:, 3:]),
-                                        batch["gripper_open"]], dim=-1))[:, None]  # (B, 1, D)
+                                        batch["gripper_open"]], dim=-1))
+        prop = (prop + self.progress_emb(batch["progress"]))[:, None]  # (B, 1, D)
         ctx = torch.cat([tok, prop], dim=1)
         pos = torch.cat([xyz, grip[:, None, :3]], dim=1)
         mask = torch.cat([ok, torch.ones(b, 1, dtype=torch.bool, device=ok.device)], dim=1)

@@ -8,8 +8,9 @@ import torch
 from torch import Tensor, nn
 
 from hypertasr.io.fingerprint import param_counts
+from hypertasr.models.rotation import quat_to_rot6d
 
-__all__ = ["Policy", "count_parameters", "FrozenBackbone", "proprio"]
+__all__ = ["PROPRIO_DIM", "FrozenBackbone", "Policy", "ProgressEmbedding", "count_parameters", "proprio"]
 
 
 class Policy(nn.Module, ABC):
@@ -69,6 +70,25 @@ class FrozenBackbone(nn.Module):
         return self.net(rgb)
 
 
+PROPRIO_DIM = 10
+
+
 def proprio(batch: dict[str, Tensor]) -> Tensor:
-    """Current gripper state: xyz, quat wxyz, open. -> (B, 8)."""
-    return torch.cat([batch["gripper_pose"], batch["gripper_open"]], dim=-1)
+    """Current gripper state: xyz, the rotation as the first two matrix columns (continuous, where
+    a quaternion near w = 0 flips sign under a tilt of a fraction of a degree), open. -> (B, 10)."""
+    return torch.cat([batch["gripper_pose"][:, :3], quat_to_rot6d(batch["gripper_pose"][:, 3:]),
+                      batch["gripper_open"]], dim=-1)
+
+
+class ProgressEmbedding(nn.Module):
+    """Which keypose of the episode the policy is predicting (batch ``progress``, the sample's
+    ``keypose_index``): a learned vector per index, indices past the last sharing it."""
+
+    def __init__(self, steps: int, dim: int) -> None:
+        super().__init__()
+        self.steps = steps
+        self.emb = nn.Embedding(steps, dim)
+        nn.init.normal_(self.emb.weight, std=0.02)
+
+    def forward(self, progress: Tensor) -> Tensor:
+        return self.emb(progress.long().clamp(0, self.steps - 1))

@@ -18,7 +18,7 @@ from torch import Tensor, nn
 
 from hypertasr.config.model import ModelConfig
 from hypertasr.models.layers import MLP, TransformerLayer
-from hypertasr.models.policy import FrozenBackbone, Policy, proprio
+from hypertasr.models.policy import PROPRIO_DIM, FrozenBackbone, Policy, ProgressEmbedding, proprio
 from hypertasr.models.renderer import VolumeRenderer
 from hypertasr.models.rotation import (
     discrete_euler_to_quat,
@@ -70,7 +70,7 @@ class VoxelEncoder(nn.Module):
 class VoxelPerceiver(nn.Module):
     """PerceiverIO over voxel patches and language.
 
-    forward(z (B, Cz, V, V, V), lang (B, L, Dl), lang_mask (B, L), prop (B, 8))
+    forward(z (B, Cz, V, V, V), lang (B, L, Dl), lang_mask (B, L), prop (B, PROPRIO_DIM), progress (B,))
       -> voxel features (B, Cd, V, V, V), pooled latents (B, D)
     """
 
@@ -81,7 +81,8 @@ class VoxelPerceiver(nn.Module):
         self.patch = nn.Conv3d(in_channels, d, p, stride=p)
         self.pos = nn.Parameter(torch.randn(1, n, d) * 0.02)
         self.lang = nn.Linear(cfg.lang_dim, d)
-        self.prop = nn.Linear(8, d)
+        self.prop = nn.Linear(PROPRIO_DIM, d)
+        self.progress = ProgressEmbedding(cfg.progress_steps, d)
         self.latents = nn.Parameter(torch.randn(1, cfg.perceiver_latents, d) * 0.02)
         self.encode = TransformerLayer(d, cfg.perceiver_heads, cross=True)
         self.layers = nn.ModuleList(
@@ -91,13 +92,13 @@ class VoxelPerceiver(nn.Module):
         self.unpatch = nn.ConvTranspose3d(d, out_channels, p, stride=p)
 
     def forward(
-        self, z: Tensor, lang: Tensor, lang_mask: Tensor, prop: Tensor
+        self, z: Tensor, lang: Tensor, lang_mask: Tensor, prop: Tensor, progress: Tensor
     ) -> tuple[Tensor, Tensor]:
         b = z.shape[0]
         pz = self.patch(z)  # (B, D, v, v, v)
         grid_shape = pz.shape[2:]
         # (B, n, D) tokens; movedim + flatten is a view for the channels-last volume
-        tok = pz.movedim(1, -1).flatten(1, -2) + self.pos + self.prop(prop)[:, None]
+        tok = pz.movedim(1, -1).flatten(1, -2) + self.pos + (self.prop(prop) + self.progress(progress))[:, None]
         ctx = torch.cat([tok, self.lang(lang)], dim=1)
         mask = torch.cat([torch.ones(tok.shape[:2], dtype=torch.bool, device=z.device),
                           lang_mask.bool()], dim=1)
@@ -153,7 +154,8 @@ class VoxelPolicy(Policy):
 
     # -- heads -------------------------------------------------------------------
     def _heads(self, batch: dict[str, Tensor], zs: Tensor) -> dict[str, Tensor]:
-        u, pooled = self.perceiver(zs, batch["lang_tokens"], batch["lang_mask"], proprio(batch))
+        u, pooled = self.perceiver(zs, batch["lang_tokens"], batch["lang_mask"], proprio(batch),
+                                     batch["progress"])
         u = F.leaky_relu(self.fuse(torch.cat([u, zs], dim=1)))
         heat = self.heatmap(u).flatten(1)  # (B, V^3), voxel order x, y, z
         feats = u.movedim(1, -1).flatten(1, -2)  # (B, V^3, Cd), a view of the channels-last u

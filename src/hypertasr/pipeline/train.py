@@ -48,11 +48,13 @@ def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timi
     # A checkpoint is only resumed by the very same run: same initial weights (architecture,
     # seed, frozen encoders), training config and data.
     key = hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=to_dict(cfg),
-                                         data=dataset.describe(), augment=params.train_augment_shift),
+                                         data=dataset.describe(), augment=params.train_augment_shift,
+                                         augment_yaw=params.train_augment_yaw_deg),
                                     sort_keys=True).encode()).hexdigest()[:16]
     ckpt_dir = Path(checkpoint_root) / f"{variant}-{seed}" / key
+    shift, yaw = params.train_augment_shift, params.train_augment_yaw_deg
     result = train(policy, dataset, cfg, out_dir, seed, ckpt_dir=ckpt_dir,
-                   augment=dataset.augmentation(params.train_augment_shift) if params.train_augment_shift else None,
+                   augment=dataset.augmentation(shift, yaw) if shift or yaw else None,
                    desc=f"train {variant}-{seed}")
     timing_path.parent.mkdir(parents=True, exist_ok=True)
     shutil.move(str(out_dir / "timing.json"), timing_path)

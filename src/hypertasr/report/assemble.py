@@ -75,6 +75,11 @@ def _metrics(r: Results, verdicts) -> dict:
     if r.oracle is not None:
         out["oracle"] = {"success": fmt_float(float(np.mean([r.oracle.tasks[t].success_mean for t in r.tasks]))),
                          "tasks": {t: fmt_float(r.oracle.tasks[t].success_mean) for t in r.tasks}}
+    if r.offline:
+        rho, _, n = B.calibration(r)
+        out["offline"] = {"calibration_spearman": None if rho != rho else fmt_float(rho), "pairs": n,
+                          "variants": {v: fmt_float(float(np.mean([r.offline_task(v, t) for t in r.tasks])))
+                                       for v in r.variants if all((v, s) in r.offline for s in r.train_seeds)}}
     out["claims"] = {v.claim.id: {"verdict": v.verdict, "diff": fmt_float(v.diff),
                                   "p": None if v.p != v.p else fmt_float(v.p)} for v in verdicts}
     return out
@@ -115,7 +120,8 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     t11, t8 = B.table11(r), B.table8(r)
     t_hyp = [B.table_hyper(hyper, p) for p in ("voxel", "pointcloud") if p in hyper]
     t_claims, t_var, t_fail = B.table_claims(verdicts), B.table_variants(r), B.table_failures(r)
-    for t in (t1, t3, *t_abl, t11, *t_hyp, t_claims, t_var, t_fail):
+    t_off = [B.table_offline(r)] if r.offline else []
+    for t in (t1, t3, *t_abl, t11, *t_hyp, t_claims, t_var, t_fail, *t_off):
         written += write_report_table(tabs, t)
     written += write_report_table(tabs / "compute", t8)
 
@@ -169,6 +175,14 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
                                                                      "variant; error bars: std over replicates; "
                                                                      "black marks: the oracle."))),
         Section("ablation", "Ablations (Tables 3, 9, 10)", (), (t3, *t_abl)),
+        *[Section("offline", "Offline keypose metric", (
+            "Each trained policy predicts the next keypose of every sample of the held-out validation demos "
+            "(their own seeds, disjoint from the training demos and the eval episodes) from the sample's "
+            "observation; a hit is within `offline.hit_cm_gripper_change` where the gripper opens or closes "
+            "(`offline.hit_cm` elsewhere) and `offline.hit_deg`, with the right gripper state; open-loop demo "
+            "success counts the validation demos whose every keypose is a hit. The calibration says how far the offline "
+            "hit rate, the cheap signal to develop against, predicts closed-loop success.",), tuple(t_off))
+          for _ in t_off[:1]],
         Section("attention", "Attention maps (Figure 3)", (
             "Saliency = |∂ ‖z*‖² / ∂ RGB| summed over colour channels, where z* is the scene representation "
             "the policy acts on (z*_t after HyperTASR, z_t for baselines); each map is scaled by its own 99th "

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy.stats import rankdata
+from scipy.stats import rankdata, spearmanr
 
 from hypertasr.models.variants import VariantSpec, get_variant
 from hypertasr.report.format import Cell, bold_best, params_m, pct
@@ -215,6 +215,47 @@ def table_failures(r: Results) -> Table:
         rows.append((v, str(total), *(str(c) for c in counts)))
     return Table("failures", "Failure reasons (episodes, summed over tasks and seeds)",
                  ("Variant", "Episodes", *reasons), (("", tuple(rows)),), label="tab:ours_failures")
+
+
+def calibration(r: Results) -> tuple[float, float, int]:
+    """(Spearman rho, two-sided p, n pairs) between the offline hit rate and closed-loop success
+    over every (variant, task) pair, each averaged over train seeds (and eval seeds); NaN when
+    either side is constant."""
+    vs = [v for v in r.variants if r.has_eval(v) and all((v, s) in r.offline for s in r.train_seeds)]
+    hit = [r.offline_task(v, t) for v in vs for t in r.tasks]
+    succ = [float(r.task_samples(v, t).mean()) for v in vs for t in r.tasks]
+    if len(hit) < 3 or len(set(hit)) < 2 or len(set(succ)) < 2:
+        return float("nan"), float("nan"), len(hit)
+    rho, p = spearmanr(hit, succ)
+    return float(rho), float(p), len(hit)
+
+
+def table_offline(r: Results) -> Table:
+    """The offline keypose metric per variant: hit rate per task and its mean, open-loop demo
+    success, gripper accuracy, no-op rate and median errors (task means of each; train-seed means)."""
+    rows = []
+    for v in r.variants:
+        if not all((v, s) in r.offline for s in r.train_seeds):
+            continue
+
+        def mean(key: str, v: str = v) -> float:
+            return float(np.mean([r.offline_task(v, t, key) for t in r.tasks]))
+
+        rows.append([v, Cell(pct(mean("hit_rate"))), *(Cell(pct(r.offline_task(v, t))) for t in r.tasks),
+                     Cell(pct(mean("open_loop_success"))), Cell(pct(mean("gripper_accuracy"))),
+                     Cell(pct(mean("noop_rate"))), Cell(mean("pos_err_cm_median"), digits=2),
+                     Cell(mean("rot_err_deg_median"), digits=1)])
+    n = len(r.tasks)
+    _bold_columns(rows, range(1, n + 4))  # rates: higher is better
+    _bold_columns(rows, range(n + 4, n + 7), higher=False)  # no-op rate and errors: lower is better
+    rho, p, n = calibration(r)
+    cal = ("calibration not computable (constant or too few pairs)" if rho != rho else
+           f"Spearman ρ = {rho:.2f} (p = {p:.3f}) between offline hit rate and closed-loop success over "
+           f"{n} (variant, task) pairs")
+    return Table("offline", "Offline keypose metric on the held-out validation demos",
+                 ("Variant", "Hit (avg)", *r.tasks, "Open-loop demo", "Gripper", "No-op", "Pos. err. (cm)",
+                  "Rot. err. (°)"), (("", tuple(tuple(row) for row in rows)),), label="tab:ours_offline",
+                 note=f"Rates in %, means over train seeds; errors are per-task medians, averaged. {cal}.")
 
 
 def _replicates(r: Results) -> str:

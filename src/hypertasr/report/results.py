@@ -8,6 +8,8 @@ Inputs (paths relative to the repository root):
 - ``runs/eval/<variant>-<seed>/metrics.json``, ``episodes.csv`` and
   ``rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/oracle/metrics.json``;
+- ``runs/offline/<variant>-<seed>/metrics.json`` (the offline keypose metric; optional, but
+  then for every run);
 - ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`).
 
 A missing or malformed file raises :class:`ResultsError` naming the file and the key.
@@ -65,6 +67,18 @@ class TrainResult:
     """Training curves by name: ((step, value), ...)."""
 
 
+OFFLINE_KEYS = ("hit_rate", "open_loop_success", "gripper_accuracy", "noop_rate", "pos_err_cm_median",
+                "rot_err_deg_median")
+
+
+@dataclass(frozen=True)
+class OfflineResult:
+    variant: str
+    train_seed: int
+    tasks: dict[str, dict[str, float]]
+    """task -> OFFLINE_KEYS (rates in [0, 1], errors in cm and degrees)."""
+
+
 @dataclass(frozen=True)
 class Results:
     profile: str
@@ -80,6 +94,8 @@ class Results:
     """(variant, task, 'success' | 'failure') -> npz of keypose frames (train seed: the first)."""
     saliency: dict[tuple[str, str], Path] = field(default_factory=dict)
     """(variant, task) -> npz of attention maps."""
+    offline: dict[tuple[str, int], OfflineResult] = field(default_factory=dict)
+    """(variant, train seed) -> the offline keypose metric; empty when no run has one."""
 
     # ------------------------------------------------------------- aggregation
     def task_samples(self, variant: str, task: str) -> np.ndarray:
@@ -98,6 +114,10 @@ class Results:
 
     def avg_lengths(self, variant: str) -> np.ndarray:
         return np.mean([self.task_lengths(variant, t) for t in self.tasks], axis=0)
+
+    def offline_task(self, variant: str, task: str, key: str = "hit_rate") -> float:
+        """``key`` of the offline metric on ``task``, averaged over the train seeds."""
+        return float(np.mean([self.offline[variant, s].tasks[task][key] for s in self.train_seeds]))
 
     def has_eval(self, variant: str) -> bool:
         return all((variant, s) in self.evals for s in self.train_seeds)
@@ -174,6 +194,18 @@ def _episode_lengths(path: Path) -> dict[str, dict[int, float]]:
     return {t: {s: float(np.mean(v)) for s, v in by.items()} for t, by in acc.items()}
 
 
+def load_offline(path: Path, tasks: Sequence[str]) -> OfflineResult:
+    data = _read_json(path)
+    raw = _get(data, "tasks", path, dict)
+    out = {}
+    for t in tasks:
+        if t not in raw:
+            raise ResultsError(f"{path}: key 'tasks.{t}' missing")
+        out[t] = {k: float(_get(raw[t], k, path, (int, float))) for k in OFFLINE_KEYS}
+    return OfflineResult(variant=str(_get(data, "variant", path, str)),
+                         train_seed=int(_get(data, "train_seed", path, int)), tasks=out)
+
+
 def load_curves(live_dir: Path) -> dict[str, tuple[tuple[int, float], ...]]:
     out = {}
     for tsv in sorted(live_dir.glob("*.tsv")):
@@ -216,6 +248,12 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], variants:
                 p = runs / "eval" / f"{v}-{train_seeds[0]}" / "rollouts" / f"{task}_{kind}"
                 if (p / "frames.npy").is_file():
                     rollouts[v, task, kind] = p
+    offline_files = {(v, s): runs / "offline" / f"{v}-{s}" / "metrics.json" for v in variants for s in train_seeds}
+    present = [k for k, p in offline_files.items() if p.is_file()]
+    if present and len(present) < len(offline_files):
+        missing = next(p for p in offline_files.values() if not p.is_file())
+        raise ResultsError(f"{missing}: missing (other runs have an offline metric; every run needs one)")
+    offline = {k: load_offline(offline_files[k], tasks) for k in present}
     # The oracle runs on demo seeds, not eval seeds: no per-eval-seed lengths.
     oracle = load_eval(runs / "oracle" / "metrics.json", tasks)
     saliency = {}
@@ -226,4 +264,5 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], variants:
                 raise ResultsError(f"{p}: missing")
             saliency[v, task] = p
     return Results(profile=profile, tasks=tuple(tasks), variants=tuple(variants), train_seeds=tuple(train_seeds),
-                   train=train, evals=evals, oracle=oracle, timing=timing, rollouts=rollouts, saliency=saliency)
+                   train=train, evals=evals, oracle=oracle, timing=timing, rollouts=rollouts, saliency=saliency,
+                   offline=offline)

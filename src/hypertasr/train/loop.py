@@ -63,38 +63,12 @@ from hypertasr.train.checkpoint import (
 )
 from hypertasr.train.live import write_live
 from hypertasr.train.optim import build_optimizer, build_scheduler
+from hypertasr.train.sampling import batch_order
 
 log = logging.getLogger(__name__)
 
 Batch = dict[str, Any]
 Augment = Callable[[Batch, torch.Generator], Batch]
-
-
-class BatchOrder:
-    """Sample indices for each step: consecutive slices of per-epoch permutations.
-
-    Every sample is seen once per epoch; epoch ``e``'s permutation depends only on
-    ``(seed, e)``, so the indices of any step can be computed without replaying.
-    """
-
-    def __init__(self, n: int, batch_size: int, seed: int) -> None:
-        if n <= 0:
-            raise ValueError("BatchOrder: the dataset is empty")
-        self.n, self.batch_size, self.seed = n, batch_size, seed
-        self._cache: dict[int, Tensor] = {}
-
-    def _perm(self, epoch: int) -> Tensor:
-        if epoch not in self._cache:
-            if len(self._cache) > 4:
-                self._cache.pop(min(self._cache))
-            self._cache[epoch] = torch.randperm(self.n, generator=make_generator(self.seed, epoch, "order"))
-        return self._cache[epoch]
-
-    def indices(self, step: int) -> Tensor:
-        """(B,) int64 dataset indices for step ``step``."""
-        pos = torch.arange(step * self.batch_size, (step + 1) * self.batch_size)
-        epochs, within = pos // self.n, pos % self.n
-        return torch.stack([self._perm(int(e))[int(i)] for e, i in zip(epochs, within, strict=True)])
 
 
 def collate(dataset: Any, indices: Tensor) -> Batch:
@@ -213,7 +187,7 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
     trainable = [p for p in policy.parameters() if p.requires_grad]
     optimizer = build_optimizer(trainable, cfg)
     scheduler = build_scheduler(optimizer, cfg)
-    order = BatchOrder(len(dataset), cfg.batch_size, seed)
+    order = batch_order(dataset, cfg, seed)
     device = next(policy.parameters()).device
 
     step, history, window, window_n = 0, [], {}, 0
