@@ -135,3 +135,46 @@ def test_proprio_is_continuous_where_the_quaternion_flips_sign():
     batch = {"gripper_pose": torch.cat([torch.zeros(2, 3), canonical], dim=-1), "gripper_open": torch.ones(2, 1)}
     p = proprio(batch)
     assert p.shape == (2, PROPRIO_DIM) and (p[0] - p[1]).abs().max() < 0.03
+
+
+def test_voxel_positions_have_sub_voxel_precision(tiny_cfg, tiny_backbone, tiny_batch):
+    """The decoded position is the voxel centre plus the offset head's value there, and the
+    offset loss compares that head with where the target lies inside its voxel."""
+    from hypertasr.models.voxelize import unflatten_voxel_index, voxel_to_world, world_to_voxel
+
+    torch.manual_seed(0)
+    policy = build_policy(get_variant("gnfactor"), tiny_cfg, tiny_backbone).eval()
+    with torch.no_grad():
+        policy.offset.weight.zero_()
+        policy.offset.bias.copy_(torch.tensor([0.0, 10.0, -10.0]))  # tanh -> 0, +1, -1: offsets 0, +0.5, -0.5
+    out = policy.predict(tiny_batch)
+    voxel = (torch.tensor(tiny_cfg.scene_bounds[3:]) - torch.tensor(tiny_cfg.scene_bounds[:3])) / tiny_cfg.voxel_size
+    with torch.no_grad():
+        flat = policy._heads(tiny_batch, policy.representation(tiny_batch))["translation"].argmax(-1)
+    centre = voxel_to_world(unflatten_voxel_index(flat, tiny_cfg.voxel_size), tiny_cfg.scene_bounds,
+                            tiny_cfg.voxel_size)
+    expect = (torch.tensor([0.0, 0.5, -0.5]) * voxel).expand_as(centre)
+    torch.testing.assert_close(out["position"] - centre, expect, atol=1e-4, rtol=0)
+    losses = policy.compute_loss(tiny_batch)
+    target = tiny_batch["target_pos"]
+    idx = world_to_voxel(target, tiny_cfg.scene_bounds, tiny_cfg.voxel_size)
+    true = ((target - voxel_to_world(idx, tiny_cfg.scene_bounds, tiny_cfg.voxel_size)) / voxel).clamp(-0.5, 0.5)
+    expect = (torch.tensor([0.0, 0.5, -0.5]) - true).abs().mean()
+    torch.testing.assert_close(losses["offset"], expect, atol=1e-4, rtol=0)
+
+
+def test_point_cloud_positions_are_relative_to_the_gripper(tiny_cfg, tiny_backbone, tiny_batch):
+    """The action position is the target's offset from the gripper; the world position comes back
+    exactly, and the absolute frame (3DDA's) is still there for ablations."""
+    import dataclasses
+
+    torch.manual_seed(0)
+    rel = build_policy(get_variant("3dda"), tiny_cfg, tiny_backbone)
+    grip, target = tiny_batch["gripper_pose"][:, :3], tiny_batch["target_pos"]
+    a = rel._action_pos(target, grip)
+    torch.testing.assert_close(rel._world_pos(a, grip), target, atol=1e-6, rtol=0)
+    moved = rel._action_pos(target + 0.05, grip + 0.05)
+    torch.testing.assert_close(moved, a, atol=1e-6, rtol=0)  # the same offset wherever it happens
+    torch.manual_seed(0)
+    absolute = build_policy(get_variant("3dda"), dataclasses.replace(tiny_cfg, pc_position="absolute"), tiny_backbone)
+    assert not torch.allclose(absolute._action_pos(target + 0.05, grip + 0.05), absolute._action_pos(target, grip))

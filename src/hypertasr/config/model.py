@@ -13,6 +13,7 @@ from hypertasr.config.schema import checker
 
 SCHEDULES = ("scaled_linear", "cosine")
 PREDICTIONS = ("epsilon", "sample")
+POSITIONS = ("relative", "absolute")
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,9 @@ class ModelConfig:
     """DDIM steps used by ``predict``; must divide into diffusion_timesteps."""
     position_schedule: str = "scaled_linear"
     """Noise schedule of the position (3DDA: scaled_linear)."""
+    pc_position: str = "relative"
+    """Point-cloud paradigm: the action's position is "relative" to the current gripper position
+    (the denoiser's attention is relative too) or "absolute" (3DDA's normalised world position)."""
     rotation_schedule: str = "cosine"
     """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
     diffusion_prediction: str = "epsilon"
@@ -105,6 +109,9 @@ class ModelConfig:
     # --- loss weights -------------------------------------------------------------
     translation_weight: float = 1.0
     """Voxel paradigm: weight of the translation-heatmap cross-entropy."""
+    offset_weight: float = 1.0
+    """Voxel paradigm: weight of the L1 loss of the target's offset inside its voxel (voxel units):
+    decoding to voxel centres alone costs up to half a voxel's diagonal."""
     rotation_ce_weight: float = 1.0
     """Voxel paradigm: weight of the rotation-bin cross-entropy (sum over 3 angles)."""
     position_l1_weight: float = 30.0
@@ -147,6 +154,7 @@ class ModelConfig:
               "must be <= diffusion_timesteps")
         check(self.position_schedule in SCHEDULES, "position_schedule", f"must be one of {SCHEDULES}")
         check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
+        check(self.pc_position in POSITIONS, "pc_position", f"must be one of {POSITIONS}")
         check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
               f"must be one of {PREDICTIONS}")
         check(self.hypernet_rank <= 32, "hypernet_rank", "must be <= 32")

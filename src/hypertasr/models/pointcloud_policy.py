@@ -7,9 +7,10 @@
            points under it -> scene tokens (B, h*w, D) + a gripper token
         -> scene layers: self-attention with 3D rotary relative positions and
            cross-attention to the language tokens
-        -> denoiser over one action token [position (normalised to [-1, 1] by
-           the scene bounds), 6D rotation], conditioned on the timestep and
-           current gripper pose, attending to the scene (relative positions,
+        -> denoiser over one action token [position relative to the current gripper
+           (ModelConfig.pc_position; scaled so the workspace spans 2), 6D rotation],
+           conditioned on the timestep, the current gripper pose and the keypose
+           index (progress), attending to the scene (relative positions,
            the query sits at the noisy position) and the language
         -> noise prediction (epsilon, as 3DDA) or clean-action prediction
            ("sample", ModelConfig.diffusion_prediction) for position and
@@ -100,6 +101,21 @@ class PointCloudPolicy(Policy):
         lo, hi = bounds_tensor(self.cfg.scene_bounds, p)
         return lo + (p + 1) * (hi - lo) / 2
 
+    def _action_pos(self, target: Tensor, grip: Tensor) -> Tensor:
+        """World position (B, 3) -> the action's position: relative to the gripper (the default;
+        the attention is relative too) or absolute, scaled so the workspace spans 2."""
+        if self.cfg.pc_position == "absolute":
+            return self._norm_pos(target)
+        lo, hi = bounds_tensor(self.cfg.scene_bounds, target)
+        return 2 * (target - grip) / (hi - lo)
+
+    def _world_pos(self, a: Tensor, grip: Tensor) -> Tensor:
+        """Inverse of :meth:`_action_pos`; ``a`` (B, ..., 3), ``grip`` broadcastable to it."""
+        if self.cfg.pc_position == "absolute":
+            return self._denorm_pos(a)
+        lo, hi = bounds_tensor(self.cfg.scene_bounds, a)
+        return grip + a * (hi - lo) / 2
+
     # -- encoding ----------------------------------------------------------------
     def representation(self, batch: dict[str, Tensor]) -> Tensor:
         """z*_t (B, C, h, w): backbone features after task awareness."""
@@ -130,7 +146,7 @@ class PointCloudPolicy(Policy):
         """Noisy action (B, 9) at timesteps (B,) -> predicted noise (B, 9)."""
         temb = self.time_emb(sinusoidal_embedding(t, self.cfg.pc_dim))
         q = (self.action_in(x) + temb)[:, None] + c["prop"]
-        q_pos = self._denorm_pos(x[:, None, :3])  # the query sits at its noisy position
+        q_pos = self._world_pos(x[:, None, :3], c["grip_pos"])  # the query sits at its noisy position
         for layer in self.denoise_layers:
             q = layer(q, q_pos, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
         q = q[:, 0]
@@ -147,8 +163,8 @@ class PointCloudPolicy(Policy):
         cfg = self.cfg
         c = self._context(batch)
         b = c["ctx"].shape[0]
-        x0 = torch.cat([self._norm_pos(batch["target_pos"]), quat_to_rot6d(batch["target_quat"])],
-                       dim=-1)
+        x0 = torch.cat([self._action_pos(batch["target_pos"], batch["gripper_pose"][:, :3]),
+                        quat_to_rot6d(batch["target_quat"])], dim=-1)
         t = torch.randint(0, cfg.diffusion_timesteps, (b,), device=x0.device)
         noise = torch.randn_like(x0)
         xt = torch.cat([self.pos_noise.add_noise(x0[:, :3], noise[:, :3], t),
@@ -184,7 +200,7 @@ class PointCloudPolicy(Policy):
         state = self._state_logits(c)
         lo, hi = bounds_tensor(cfg.scene_bounds, x)
         return {
-            "position": torch.maximum(torch.minimum(self._denorm_pos(x[:, :3]), hi), lo),
+            "position": torch.maximum(torch.minimum(self._world_pos(x[:, :3], c["grip_pos"][:, 0]), hi), lo),
             "quat": rot6d_to_quat(x[:, 3:]),
             "open": (state[:, :1] > 0).float(),
             "ignore_collision": (state[:, 1:] > 0).float(),

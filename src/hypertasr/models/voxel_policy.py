@@ -3,10 +3,11 @@
     RGB-D -> world points -> voxel grid (B, 10, V, V, V)
           -> 3D UNet encoder -> z_t (B, Cz, V, V, V)
           -> task awareness (identity | HyperTASR 3D adapter) -> z*_t
-          -> Perceiver: latents cross-attend to voxel patch tokens (+ proprio)
+          -> Perceiver: latents cross-attend to voxel patch tokens (+ proprio, progress)
              and language tokens, self-attention, voxel tokens read back
-          -> translation heatmap over V^3, rotation 3 x 72 bins, gripper open
-             and ignore-collision (2-way each), all cross-entropy
+          -> translation heatmap over V^3 (cross-entropy) and the target's offset
+             inside its voxel (L1; sub-voxel precision, as C2F-ARM's refinement buys),
+             rotation 3 x 72 bins, gripper open and ignore-collision (2-way each)
     optional: volumetric renderer distilling RGB + frozen 2D features from z*_t.
 """
 
@@ -27,6 +28,7 @@ from hypertasr.models.rotation import (
 )
 from hypertasr.models.voxelize import (
     VOXEL_CHANNELS,
+    bounds_tensor,
     flat_voxel_index,
     unflatten_voxel_index,
     voxel_to_world,
@@ -138,6 +140,7 @@ class VoxelPolicy(Policy):
         self.perceiver = VoxelPerceiver(cfg, cz, cd)
         self.fuse = nn.Conv3d(cd + cz, cd, 1)
         self.heatmap = nn.Conv3d(cd, 1, 1)
+        self.offset = nn.Conv3d(cd, 3, 1)  # where in its voxel the target lies, in voxel units
         self.head = MLP(2 * cd + cfg.perceiver_dim, cfg.head_hidden, 3 * self.bins + 2 + 2)
         self.renderer = renderer
         self.backbone = backbone
@@ -152,12 +155,18 @@ class VoxelPolicy(Policy):
         """z*_t (B, Cz, V, V, V)."""
         return self.awareness(self._z(batch), batch)
 
+    def _voxel_len(self, like: Tensor) -> Tensor:
+        """(3,) metres: a voxel's side per axis."""
+        lo, hi = bounds_tensor(self.cfg.scene_bounds, like)
+        return (hi - lo) / self.cfg.voxel_size
+
     # -- heads -------------------------------------------------------------------
     def _heads(self, batch: dict[str, Tensor], zs: Tensor) -> dict[str, Tensor]:
         u, pooled = self.perceiver(zs, batch["lang_tokens"], batch["lang_mask"], proprio(batch),
                                      batch["progress"])
         u = F.leaky_relu(self.fuse(torch.cat([u, zs], dim=1)))
         heat = self.heatmap(u).flatten(1)  # (B, V^3), voxel order x, y, z
+        offset = 0.5 * torch.tanh(self.offset(u)).flatten(2)  # (B, 3, V^3) in (-0.5, 0.5)
         feats = u.movedim(1, -1).flatten(1, -2)  # (B, V^3, Cd), a view of the channels-last u
         # PerAct: max-pooled features plus features pooled by the translation heatmap
         soft = torch.einsum("bnc,bn->bc", feats, heat.softmax(-1))
@@ -165,6 +174,7 @@ class VoxelPolicy(Policy):
         nb = self.bins
         return {
             "translation": heat,
+            "offset": offset,
             "rotation": out[:, : 3 * nb].reshape(-1, 3, nb),
             "open": out[:, 3 * nb: 3 * nb + 2],
             "collision": out[:, 3 * nb + 2:],
@@ -174,17 +184,23 @@ class VoxelPolicy(Policy):
         cfg = self.cfg
         zs = self.representation(batch)
         logits = self._heads(batch, zs)
-        trans_t = flat_voxel_index(world_to_voxel(batch["target_pos"], cfg.scene_bounds,
-                                                  cfg.voxel_size), cfg.voxel_size)
+        target_voxel = world_to_voxel(batch["target_pos"], cfg.scene_bounds, cfg.voxel_size)
+        trans_t = flat_voxel_index(target_voxel, cfg.voxel_size)
+        # the target's place inside its voxel, (-0.5, 0.5) per axis (clamped for targets outside)
+        off_t = ((batch["target_pos"] - voxel_to_world(target_voxel, cfg.scene_bounds, cfg.voxel_size))
+                 / self._voxel_len(batch["target_pos"])).clamp(-0.5, 0.5)
+        off_p = logits["offset"].gather(2, trans_t[:, None, None].expand(-1, 3, 1))[:, :, 0]
         rot_t = quat_to_discrete_euler(batch["target_quat"], cfg.rotation_resolution_deg)
         losses = {
             "translation": F.cross_entropy(logits["translation"], trans_t),
+            "offset": F.l1_loss(off_p, off_t),
             "rotation": F.cross_entropy(logits["rotation"].flatten(0, 1), rot_t.flatten()) * 3,
             "open": F.cross_entropy(logits["open"], batch["target_open"][:, 0].round().long()),
             "collision": F.cross_entropy(
                 logits["collision"], batch["target_ignore_collision"][:, 0].round().long()),
         }
         total = (cfg.translation_weight * losses["translation"]
+                 + cfg.offset_weight * losses["offset"]
                  + cfg.rotation_ce_weight * losses["rotation"]
                  + cfg.open_weight * losses["open"]
                  + cfg.collision_weight * losses["collision"])
@@ -201,9 +217,12 @@ class VoxelPolicy(Policy):
     def predict(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         cfg = self.cfg
         logits = self._heads(batch, self.representation(batch))
-        idx = unflatten_voxel_index(logits["translation"].argmax(-1), cfg.voxel_size)
+        flat = logits["translation"].argmax(-1)
+        idx = unflatten_voxel_index(flat, cfg.voxel_size)
+        offset = logits["offset"].gather(2, flat[:, None, None].expand(-1, 3, 1))[:, :, 0]
+        centre = voxel_to_world(idx, cfg.scene_bounds, cfg.voxel_size)
         return {
-            "position": voxel_to_world(idx, cfg.scene_bounds, cfg.voxel_size),
+            "position": centre + offset * self._voxel_len(centre),
             "quat": discrete_euler_to_quat(logits["rotation"].argmax(-1),
                                            cfg.rotation_resolution_deg),
             "open": logits["open"].argmax(-1, keepdim=True).float(),
