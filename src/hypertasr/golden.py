@@ -31,7 +31,7 @@ TIMING_PREFIXES = (
     # the report page itself leaves them out so that its bytes stay comparable
     "reports/tables/compute",
 )
-FILE_LEVEL_STAGES = ("demos@", "keyposes@")
+FILE_LEVEL_STAGES = ("demos@", "keyposes@", "val_demos@", "val_keyposes@")
 """Stages whose folders are also recorded file by file, to name the first differing file."""
 LOCK_FILE = "requirements.lock"
 

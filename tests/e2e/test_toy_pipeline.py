@@ -49,7 +49,8 @@ GOLDEN = ROOT / "tests" / "golden" / "toy_hashes.json"
 RERUN = (
     "demos@pick_cube", "keyposes@pick_cube", "dataset", "language", "progress_encoder", "backbone",
     "train@gnfactor_hypertasr_distill-0", "train@3dda_hypertasr_theta_omega-0", "oracle",
-    "eval@gnfactor_hypertasr-0", "eval@3dda_hypertasr-0", "saliency@3dda_hypertasr", "report",
+    "eval@gnfactor_hypertasr-0", "eval@3dda_hypertasr-0", "offline@3dda_hypertasr-0", "saliency@3dda_hypertasr",
+    "report",
 )
 """Stages the forced second run repeats when the golden hashes apply to this machine."""
 
