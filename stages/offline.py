@@ -12,15 +12,10 @@ from hypertasr import stage
 
 
 def main() -> None:
-    p = stage.parser(__doc__)
-    p.add_argument("--variant", required=True, help="variant name (one of train_runs.variants)")
-    p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
-    args = p.parse_args()
-    params = stage.load(args, variant=args.variant, seed=args.seed)
+    args, params, name = stage.load_run(__doc__)
     # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
     from hypertasr.pipeline.offline import run_offline
 
-    name = f"{args.variant}-{args.seed}"
     run_offline(params, args.variant, args.seed, f"runs/train/{name}", f"runs/offline/{name}")
 
 

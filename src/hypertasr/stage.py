@@ -26,6 +26,18 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
+def load_run(description: str) -> tuple[argparse.Namespace, Params, str]:
+    """What a stage of one trained run parses: ``--variant`` and ``--seed`` (checked against
+    ``train_runs``) and ``--params``; returns the arguments, the params and the run's name
+    ``<variant>-<seed>``."""
+    p = parser(description)
+    p.add_argument("--variant", required=True, help="variant name (one of train_runs.variants)")
+    p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
+    args = p.parse_args()
+    params = load(args, variant=args.variant, seed=args.seed)
+    return args, params, f"{args.variant}-{args.seed}"
+
+
 def check_registries(params: Params) -> None:
     """Every task and variant that params name exists (ParamsError naming the key otherwise)."""
     for i, t in enumerate(params.tasks):
