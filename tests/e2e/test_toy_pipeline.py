@@ -5,9 +5,8 @@ tests/golden/toy_hashes.json (when this machine's platform class matches the
 golden's), and (2) a forced second run gives identical hashes.
 
 The golden file was made by another run, so when it applies it already checks
-run-to-run identity of every stage; the forced second run then covers one
-stage of each kind (RERUN, the most complex variant of each paradigm), which
-keeps CI time down.  On another platform class, where the golden comparison is
+run-to-run identity of every stage; the forced second run then repeats a few
+stages where randomness enters (RERUN), which keeps CI time down.  On another platform class, where the golden comparison is
 skipped, the second run reruns the whole DAG.
 
 The golden file keeps one entry per platform class, each with the host it was made on (CPU
@@ -47,12 +46,13 @@ ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "toy_hashes.json"
 
 RERUN = (
-    "demos@pick_cube", "keyposes@pick_cube", "dataset", "language", "progress_encoder", "backbone",
-    "train@gnfactor_hypertasr_distill-0", "train@3dda_hypertasr_theta_omega-0", "oracle",
-    "eval@gnfactor_hypertasr-0", "eval@3dda_hypertasr-0", "offline@3dda_hypertasr-0", "saliency@3dda_hypertasr",
-    "report",
+    "train@gnfactor_hypertasr_distill-0", "train@3dda_hypertasr_theta_omega-0", "eval@3dda_hypertasr-0",
+    "offline@3dda_hypertasr-0", "report",
 )
-"""Stages the forced second run repeats when the golden hashes apply to this machine."""
+"""Stages the forced second run repeats when the golden hashes apply to this machine: the most
+complex training of each paradigm, a diffusion policy's evaluation and offline metric (both draw
+noise from torch's generator), and the report.  The golden hashes, made by another run, already
+check every stage's run-to-run identity; this keeps CI time down."""
 
 
 def _golden_applies() -> bool:
