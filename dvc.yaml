@@ -339,7 +339,6 @@ stages:
       - profile
       - tasks
       - eval.max_keyposes
-      - eval.workers
       - keyposes.image_size
     outs:
       - runs/oracle
@@ -393,7 +392,9 @@ stages:
     params:
       - profile
       - tasks
-      - eval
+      - eval.seeds
+      - eval.episodes_per_task
+      - eval.max_keyposes
       - scene_bounds
       - model
       - keyposes.image_size

@@ -4,7 +4,7 @@ Every eval seed (`eval.seeds`) x every task (`tasks`) x `eval.episodes_per_task`
 episodes, each up to `eval.max_keyposes` keyposes, on `eval.workers` worker
 processes (results do not depend on the count).  Episode seeds come from
 (eval seed, task, episode) and stay below 1e6, disjoint from the demo seeds.
-Reads params `eval`, `tasks`, `profile`, `model`, `scene_bounds`,
+Reads params `eval` (`eval.workers` changes no result, so the stage does not track it), `tasks`, `profile`, `model`, `scene_bounds`,
 `keyposes.image_size`, `progress_encoder.latent_dim`, `demos.seed_start`; the trained run
 runs/train/<variant>-<seed>, the language table and the frozen encoders.  Writes
 runs/eval/<variant>-<seed>/ (episodes.csv, metrics.json, config.json, rollouts/) and
