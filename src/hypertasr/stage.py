@@ -43,13 +43,11 @@ def check_registries(params: Params) -> None:
     for i, t in enumerate(params.tasks):
         check(t in TASK_NAMES, f"tasks[{i}]", f"unknown task '{t}'; known: {', '.join(TASK_NAMES)}")
     known = variant_names()
-
-    for i, v in enumerate(params.train_runs.variants):
-        check(v in known, f"train_runs.variants[{i}]", f"unknown variant '{v}'; known: {', '.join(known)}")
-    for i, v in enumerate(params.report.saliency_variants):
-        check(v in known, f"report.saliency_variants[{i}]", f"unknown variant '{v}'; known: {', '.join(known)}")
-    check(params.report.rollout_variant in known, "report.rollout_variant",
-          f"unknown variant '{params.report.rollout_variant}'; known: {', '.join(known)}")
+    named = [(f"train_runs.variants[{i}]", v) for i, v in enumerate(params.train_runs.variants)]
+    named += [(f"report.saliency_variants[{i}]", v) for i, v in enumerate(params.report.saliency_variants)]
+    named.append(("report.rollout_variant", params.report.rollout_variant))
+    for key, v in named:
+        check(v in known, key, f"unknown variant '{v}'; known: {', '.join(known)}")
     for name in params.variants:
         check(name in known, f"variants.{name}", f"unknown variant; known: {', '.join(known)}")
 

@@ -4,7 +4,8 @@ Each ``act`` turns one :class:`~hypertasr.eval.interface.Observation` into a
 batch of one built the way ``KeyposeDataset.get_batch`` builds training
 batches (``dataset.image_batch`` for the images, the canonical w >= 0 gripper
 quaternion, the language stage's embeddings of the instruction, psi from the
-frozen progress encoder, the task's index in ``tasks``), calls
+frozen progress encoder, the task's index in ``tasks``, the count of keyposes
+asked for since ``reset`` as ``progress``), calls
 ``predict`` and reads its first row back as a :class:`Keypose`.
 
 Determinism: the diffusion policies draw their sampling noise from torch's
