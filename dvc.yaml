@@ -248,58 +248,57 @@ stages:
     outs:
       - data/encoders/backbone
   train:
-    matrix:
-      variant: ${train_runs.variants}
-      seed: ${train_runs.seeds}
-    cmd: ${pins} python stages/train.py --variant ${item.variant} --seed ${item.seed}
-    deps:
-      - stages/train.py
-      - data/keyposes
-      - data/language
-      - data/encoders/backbone
-      - data/encoders/progress_encoder
-      - src/hypertasr/__init__.py
-      - src/hypertasr/config
-      - src/hypertasr/data/__init__.py
-      - src/hypertasr/data/augment.py
-      - src/hypertasr/data/bounds.py
-      - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders/__init__.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/frozen.py
-      - src/hypertasr/encoders/language.py
-      - src/hypertasr/encoders/store.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/errors.py
-      - src/hypertasr/geometry.py
-      - src/hypertasr/io
-      - src/hypertasr/models
-      - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/train.py
-      - src/hypertasr/seeding.py
-      - src/hypertasr/sim/__init__.py
-      - src/hypertasr/sim/registry.py
-      - src/hypertasr/stage.py
-      - src/hypertasr/train/__init__.py
-      - src/hypertasr/train/checkpoint.py
-      - src/hypertasr/train/live.py
-      - src/hypertasr/train/loop.py
-      - src/hypertasr/train/optim.py
-      - src/hypertasr/train/sampling.py
-    params:
-      - profile
-      - tasks
-      - scene_bounds
-      - model
-      - train
-      - train_augment_shift
-      - train_augment_yaw_deg
-      - variants.${item.variant}
-      - keyposes.image_size
-      - progress_encoder.latent_dim
-    outs:
-      - runs/train/${item.variant}-${item.seed}
-      - runs/timing/${item.variant}-${item.seed}.json
+    foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
+    do:
+      cmd: ${pins} python stages/train.py --run ${key}
+      deps:
+        - stages/train.py
+        - data/keyposes
+        - data/language
+        - data/encoders/backbone
+        - data/encoders/progress_encoder
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/augment.py
+        - src/hypertasr/data/bounds.py
+        - src/hypertasr/data/dataset.py
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/frozen.py
+        - src/hypertasr/encoders/language.py
+        - src/hypertasr/encoders/store.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/errors.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/io
+        - src/hypertasr/models
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/train.py
+        - src/hypertasr/seeding.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/stage.py
+        - src/hypertasr/train/__init__.py
+        - src/hypertasr/train/checkpoint.py
+        - src/hypertasr/train/live.py
+        - src/hypertasr/train/loop.py
+        - src/hypertasr/train/optim.py
+        - src/hypertasr/train/sampling.py
+      params:
+        - profile
+        - tasks
+        - scene_bounds
+        - model
+        - train
+        - train_augment_shift
+        - train_augment_yaw_deg
+        - variants.${item.variant}
+        - keyposes.image_size
+        - progress_encoder.latent_dim
+      outs:
+        - runs/train/${key}
+        - runs/timing/${key}.json
   oracle:
     # The executor's own score: every demo's ground-truth keyposes replayed on its seed
     # (keypose budget max(eval.max_keyposes, the demo's keyposes)); >= 95% per task.
@@ -344,128 +343,126 @@ stages:
       - runs/oracle
       - runs/timing/oracle.csv
   eval:
-    matrix:
-      variant: ${train_runs.variants}
-      seed: ${train_runs.seeds}
-    cmd: ${pins} python stages/eval.py --variant ${item.variant} --seed ${item.seed}
-    deps:
-      - stages/eval.py
-      - runs/train/${item.variant}-${item.seed}
-      - data/language
-      - data/encoders/backbone
-      - data/encoders/progress_encoder
-      - src/hypertasr/__init__.py
-      - src/hypertasr/config
-      - src/hypertasr/data/__init__.py
-      - src/hypertasr/data/augment.py
-      - src/hypertasr/data/bounds.py
-      - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders/__init__.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/frozen.py
-      - src/hypertasr/encoders/language.py
-      - src/hypertasr/encoders/store.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/errors.py
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/checks.py
-      - src/hypertasr/eval/executor.py
-      - src/hypertasr/eval/interface.py
-      - src/hypertasr/eval/maniskill_env.py
-      - src/hypertasr/eval/metrics.py
-      - src/hypertasr/eval/policy_adapter.py
-      - src/hypertasr/eval/records.py
-      - src/hypertasr/eval/runner.py
-      - src/hypertasr/eval/seeds.py
-      - src/hypertasr/geometry.py
-      - src/hypertasr/io
-      - src/hypertasr/models
-      - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/eval.py
-      - src/hypertasr/sim/__init__.py
-      - src/hypertasr/sim/base.py
-      - src/hypertasr/sim/colors.py
-      - src/hypertasr/sim/make.py
-      - src/hypertasr/sim/registry.py
-      - src/hypertasr/sim/tasks
-      - src/hypertasr/stage.py
-    params:
-      - profile
-      - tasks
-      - eval.seeds
-      - eval.episodes_per_task
-      - eval.max_keyposes
-      - scene_bounds
-      - model
-      - keyposes.image_size
-      - progress_encoder.latent_dim
-      - demos.seed_start
-    outs:
-      # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
-      - runs/eval/${item.variant}-${item.seed}
-      - runs/timing/eval/${item.variant}-${item.seed}.csv
+    foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
+    do:
+      cmd: ${pins} python stages/eval.py --run ${key}
+      deps:
+        - stages/eval.py
+        - runs/train/${key}
+        - data/language
+        - data/encoders/backbone
+        - data/encoders/progress_encoder
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/augment.py
+        - src/hypertasr/data/bounds.py
+        - src/hypertasr/data/dataset.py
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/frozen.py
+        - src/hypertasr/encoders/language.py
+        - src/hypertasr/encoders/store.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/errors.py
+        - src/hypertasr/eval/__init__.py
+        - src/hypertasr/eval/checks.py
+        - src/hypertasr/eval/executor.py
+        - src/hypertasr/eval/interface.py
+        - src/hypertasr/eval/maniskill_env.py
+        - src/hypertasr/eval/metrics.py
+        - src/hypertasr/eval/policy_adapter.py
+        - src/hypertasr/eval/records.py
+        - src/hypertasr/eval/runner.py
+        - src/hypertasr/eval/seeds.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/io
+        - src/hypertasr/models
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/eval.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/colors.py
+        - src/hypertasr/sim/make.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/sim/tasks
+        - src/hypertasr/stage.py
+      params:
+        - profile
+        - tasks
+        - eval.seeds
+        - eval.episodes_per_task
+        - eval.max_keyposes
+        - scene_bounds
+        - model
+        - keyposes.image_size
+        - progress_encoder.latent_dim
+        - demos.seed_start
+      outs:
+        # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
+        - runs/eval/${key}
+        - runs/timing/eval/${key}.csv
   offline:
     # The offline keypose metric on the held-out validation demos: no simulator, seconds per run.
-    matrix:
-      variant: ${train_runs.variants}
-      seed: ${train_runs.seeds}
-    cmd: ${pins} python stages/offline.py --variant ${item.variant} --seed ${item.seed}
-    deps:
-      - stages/offline.py
-      - runs/train/${item.variant}-${item.seed}
-      - data/val/keyposes
-      - data/language
-      - data/encoders/backbone
-      - data/encoders/progress_encoder
-      - src/hypertasr/__init__.py
-      - src/hypertasr/config
-      - src/hypertasr/data/__init__.py
-      - src/hypertasr/data/augment.py
-      - src/hypertasr/data/bounds.py
-      - src/hypertasr/data/dataset.py
-      - src/hypertasr/encoders/__init__.py
-      - src/hypertasr/encoders/backbone.py
-      - src/hypertasr/encoders/frozen.py
-      - src/hypertasr/encoders/language.py
-      - src/hypertasr/encoders/store.py
-      - src/hypertasr/encoders/vae.py
-      - src/hypertasr/errors.py
-      - src/hypertasr/eval/__init__.py
-      - src/hypertasr/eval/checks.py
-      - src/hypertasr/eval/executor.py
-      - src/hypertasr/eval/interface.py
-      - src/hypertasr/eval/maniskill_env.py
-      - src/hypertasr/eval/offline.py
-      - src/hypertasr/eval/policy_adapter.py
-      - src/hypertasr/eval/records.py
-      - src/hypertasr/eval/runner.py
-      - src/hypertasr/geometry.py
-      - src/hypertasr/io
-      - src/hypertasr/models
-      - src/hypertasr/pipeline/__init__.py
-      - src/hypertasr/pipeline/offline.py
-      - src/hypertasr/seeding.py
-      - src/hypertasr/sim/__init__.py
-      - src/hypertasr/sim/base.py
-      - src/hypertasr/sim/colors.py
-      - src/hypertasr/sim/make.py
-      - src/hypertasr/sim/registry.py
-      - src/hypertasr/sim/tasks
-      - src/hypertasr/stage.py
-    params:
-      - profile
-      - tasks
-      - offline
-      - scene_bounds
-      - model
-      - keyposes.image_size
-      - progress_encoder.latent_dim
-    outs:
-      - runs/offline/${item.variant}-${item.seed}/samples.csv
-      - runs/offline/${item.variant}-${item.seed}/config.json
-    metrics:  # `dvc metrics show` lists every run's offline hit rates
-      - runs/offline/${item.variant}-${item.seed}/metrics.json:
-          cache: true
+    foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
+    do:
+      cmd: ${pins} python stages/offline.py --run ${key}
+      deps:
+        - stages/offline.py
+        - runs/train/${key}
+        - data/val/keyposes
+        - data/language
+        - data/encoders/backbone
+        - data/encoders/progress_encoder
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/data/__init__.py
+        - src/hypertasr/data/augment.py
+        - src/hypertasr/data/bounds.py
+        - src/hypertasr/data/dataset.py
+        - src/hypertasr/encoders/__init__.py
+        - src/hypertasr/encoders/backbone.py
+        - src/hypertasr/encoders/frozen.py
+        - src/hypertasr/encoders/language.py
+        - src/hypertasr/encoders/store.py
+        - src/hypertasr/encoders/vae.py
+        - src/hypertasr/errors.py
+        - src/hypertasr/eval/__init__.py
+        - src/hypertasr/eval/checks.py
+        - src/hypertasr/eval/executor.py
+        - src/hypertasr/eval/interface.py
+        - src/hypertasr/eval/maniskill_env.py
+        - src/hypertasr/eval/offline.py
+        - src/hypertasr/eval/policy_adapter.py
+        - src/hypertasr/eval/records.py
+        - src/hypertasr/eval/runner.py
+        - src/hypertasr/geometry.py
+        - src/hypertasr/io
+        - src/hypertasr/models
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/offline.py
+        - src/hypertasr/seeding.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/colors.py
+        - src/hypertasr/sim/make.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/sim/tasks
+        - src/hypertasr/stage.py
+      params:
+        - profile
+        - tasks
+        - offline
+        - scene_bounds
+        - model
+        - keyposes.image_size
+        - progress_encoder.latent_dim
+      outs:
+        - runs/offline/${key}/samples.csv
+        - runs/offline/${key}/config.json
+      metrics:  # `dvc metrics show` lists every run's offline hit rates
+        - runs/offline/${key}/metrics.json:
+            cache: true
   saliency:
     # Attention maps (paper Figure 3) of the variants the report shows.
     foreach: ${report.saliency_variants}
@@ -554,6 +551,7 @@ stages:
       - src/hypertasr/report/hyperparameters.py
       - src/hypertasr/report/page.py
       - src/hypertasr/report/paper.py
+      - src/hypertasr/report/power.py
       - src/hypertasr/report/results.py
       - src/hypertasr/report/tables.py
       - src/hypertasr/sim/__init__.py

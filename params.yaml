@@ -140,19 +140,61 @@ variants:
     lr: 0.001
     steps: 4000
 train_runs:
-  variants:
-  - gnfactor
-  - gnfactor_hypertasr
-  - gnfactor_hypertasr_distill
-  - gnfactor_hypertasr_tau
-  - gnfactor_hypertasr_theta_omega
-  - 3dda
-  - 3dda_transformer
-  - 3dda_hypertasr
-  - 3dda_hypertasr_tau
-  - 3dda_hypertasr_theta_omega
-  seeds:
-  - 0
+  runs:
+    gnfactor-0:
+      variant: gnfactor
+      seed: 0
+    gnfactor-1:
+      variant: gnfactor
+      seed: 1
+    gnfactor-2:
+      variant: gnfactor
+      seed: 2
+    gnfactor_hypertasr-0:
+      variant: gnfactor_hypertasr
+      seed: 0
+    gnfactor_hypertasr-1:
+      variant: gnfactor_hypertasr
+      seed: 1
+    gnfactor_hypertasr-2:
+      variant: gnfactor_hypertasr
+      seed: 2
+    gnfactor_hypertasr_distill-0:
+      variant: gnfactor_hypertasr_distill
+      seed: 0
+    gnfactor_hypertasr_tau-0:
+      variant: gnfactor_hypertasr_tau
+      seed: 0
+    gnfactor_hypertasr_theta_omega-0:
+      variant: gnfactor_hypertasr_theta_omega
+      seed: 0
+    3dda-0:
+      variant: 3dda
+      seed: 0
+    3dda-1:
+      variant: 3dda
+      seed: 1
+    3dda-2:
+      variant: 3dda
+      seed: 2
+    3dda_transformer-0:
+      variant: 3dda_transformer
+      seed: 0
+    3dda_hypertasr-0:
+      variant: 3dda_hypertasr
+      seed: 0
+    3dda_hypertasr-1:
+      variant: 3dda_hypertasr
+      seed: 1
+    3dda_hypertasr-2:
+      variant: 3dda_hypertasr
+      seed: 2
+    3dda_hypertasr_tau-0:
+      variant: 3dda_hypertasr_tau
+      seed: 0
+    3dda_hypertasr_theta_omega-0:
+      variant: 3dda_hypertasr_theta_omega
+      seed: 0
 train_augment_shift: 0.1
 train_augment_yaw_deg: 20.0
 offline:
@@ -186,4 +228,5 @@ report:
   alpha: 0.05
   min_effect: 0.05
   equivalence_margin: 0.05
+  claim_ci_target: 0.05
   commit: ''

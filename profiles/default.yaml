@@ -82,11 +82,26 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr: {optimizer: adam, lr: 0.001, steps: 4000}
   3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 4000}
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 4000}
-train_runs:
-  variants: [gnfactor, gnfactor_hypertasr, gnfactor_hypertasr_distill, gnfactor_hypertasr_tau,
-             gnfactor_hypertasr_theta_omega, 3dda, 3dda_transformer, 3dda_hypertasr,
-             3dda_hypertasr_tau, 3dda_hypertasr_theta_omega]
-  seeds: [0]
+train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
+  runs:                 # replication is the run, so claims 1 and 2's four variants get 3 seeds each
+    gnfactor-0: {variant: gnfactor, seed: 0}
+    gnfactor-1: {variant: gnfactor, seed: 1}
+    gnfactor-2: {variant: gnfactor, seed: 2}
+    gnfactor_hypertasr-0: {variant: gnfactor_hypertasr, seed: 0}
+    gnfactor_hypertasr-1: {variant: gnfactor_hypertasr, seed: 1}
+    gnfactor_hypertasr-2: {variant: gnfactor_hypertasr, seed: 2}
+    gnfactor_hypertasr_distill-0: {variant: gnfactor_hypertasr_distill, seed: 0}
+    gnfactor_hypertasr_tau-0: {variant: gnfactor_hypertasr_tau, seed: 0}
+    gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
+    3dda-0: {variant: 3dda, seed: 0}
+    3dda-1: {variant: 3dda, seed: 1}
+    3dda-2: {variant: 3dda, seed: 2}
+    3dda_transformer-0: {variant: 3dda_transformer, seed: 0}
+    3dda_hypertasr-0: {variant: 3dda_hypertasr, seed: 0}
+    3dda_hypertasr-1: {variant: 3dda_hypertasr, seed: 1}
+    3dda_hypertasr-2: {variant: 3dda_hypertasr, seed: 2}
+    3dda_hypertasr_tau-0: {variant: 3dda_hypertasr_tau, seed: 0}
+    3dda_hypertasr_theta_omega-0: {variant: 3dda_hypertasr_theta_omega, seed: 0}
 train_augment_shift: 0.10   # metres per axis, then (first) a turn of up to 20 degrees about the
 train_augment_yaw_deg: 20.0 # vertical axis through the workspace centre: RVT's scene augmentation
 offline:                # the offline keypose metric (offline@<variant>-<seed>) on the validation demos
@@ -116,4 +131,5 @@ report:                 # the report stage and its attention maps (saliency@<var
   alpha: 0.05           # one-sided Welch t-tests across seeds
   min_effect: 0.05      # 5 points: smaller improvements do not count as the claimed effect
   equivalence_margin: 0.05  # claim 6, TOST margin (absolute success rate)
+  claim_ci_target: 0.05 # the power calculation: runs per variant for a 95% CI half-width <= 5 points
   commit: ""            # set with `dvc exp run -S report.commit=$(git rev-parse HEAD)`; see README

@@ -41,6 +41,18 @@ variants:               # the default profile's per-variant step counts, back to
   3dda_hypertasr: {steps: 4}
   3dda_hypertasr_tau: {steps: 4}
   3dda_hypertasr_theta_omega: {steps: 4}
+train_runs:             # one seed per variant (replaces the default profile's list)
+  runs:
+    gnfactor-0: {variant: gnfactor, seed: 0}
+    gnfactor_hypertasr-0: {variant: gnfactor_hypertasr, seed: 0}
+    gnfactor_hypertasr_distill-0: {variant: gnfactor_hypertasr_distill, seed: 0}
+    gnfactor_hypertasr_tau-0: {variant: gnfactor_hypertasr_tau, seed: 0}
+    gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
+    3dda-0: {variant: 3dda, seed: 0}
+    3dda_transformer-0: {variant: 3dda_transformer, seed: 0}
+    3dda_hypertasr-0: {variant: 3dda_hypertasr, seed: 0}
+    3dda_hypertasr_tau-0: {variant: 3dda_hypertasr_tau, seed: 0}
+    3dda_hypertasr_theta_omega-0: {variant: 3dda_hypertasr_theta_omega, seed: 0}
 eval:                   # 2 seeds x 10 tasks x 1 episode of at most 3 keyposes per trained run
   seeds: [0, 1]
   episodes_per_task: 1

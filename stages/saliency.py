@@ -14,7 +14,7 @@ def main() -> None:
     p = stage.parser(__doc__)
     p.add_argument("--variant", required=True, help="variant name (one of report.saliency_variants)")
     args = p.parse_args()
-    params = stage.load(args, variant=args.variant)
+    params = stage.load(args)
     if args.variant not in params.report.saliency_variants:
         raise ParamsError(f"params key 'report.saliency_variants': variant '{args.variant}' is not listed")
     # Imported once params are checked: bad input exits 2 before torch or the simulator loads.

@@ -33,6 +33,18 @@ def test_profiles_validate():
         resolve_profile(name, ROOT)
 
 
+def test_overlay_replaces_the_run_list():
+    """train_runs.runs is replaced whole by an overlay, not merged: the toy trains one seed per variant
+    while the default gives the claims' four variants three."""
+    from hypertasr.config import Params, from_dict
+
+    default = from_dict(Params, resolve_profile("default", ROOT)).train_runs
+    toy = from_dict(Params, resolve_profile("toy", ROOT)).train_runs
+    assert set(toy.variants) == set(default.variants)
+    assert all(toy.seeds(v) == (0,) for v in toy.variants)
+    assert all(len(default.seeds(v)) >= 3 for v in ("gnfactor", "gnfactor_hypertasr", "3dda", "3dda_hypertasr"))
+
+
 @pytest.mark.parametrize(
     ("override", "key"),
     [
@@ -43,7 +55,14 @@ def test_profiles_validate():
         ({"demos__colour": 1}, "demos.colour"),
         ({"tasks": ["pick_cube", "open_drawer"]}, "tasks[1]"),
         ({"demos__seed_start": 5}, "demos.seed_start"),
-        ({"train_runs__variants": ["gnfactor", "perceiver"]}, "train_runs.variants[1]"),
+        ({"train_runs__runs": {"gnfactor-0": {"variant": "gnfactor", "seed": 0},
+                               "perceiver-0": {"variant": "perceiver", "seed": 0}}}, "train_runs.runs.perceiver-0.variant"),
+        ({"train_runs__runs": {"gnfactor-1": {"variant": "gnfactor", "seed": 0}}}, "train_runs.runs.gnfactor-1"),
+        ({"train_runs__runs": {"gnfactor-1000": {"variant": "gnfactor", "seed": 1000}}},
+         "train_runs.runs.gnfactor-1000.seed"),
+        ({"train_runs__runs": {"gnfactor-0": {"variant": "gnfactor", "seed": 0, "lr": 1}}},
+         "train_runs.runs.gnfactor-0.lr"),
+        ({"report__saliency_seed": 1}, "report.saliency_seed"),
         ({"train__lr": 5.0}, "train.lr"),
         ({"variants__gnfactor": {"optimiser": "lamb"}}, "variants.gnfactor.optimiser"),
         ({"variants__3dda": {"lr": -1.0}}, "variants.3dda.lr"),

@@ -27,15 +27,17 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 
 def load_run(description: str) -> tuple[argparse.Namespace, Params, str]:
-    """What a stage of one trained run parses: ``--variant`` and ``--seed`` (checked against
-    ``train_runs``) and ``--params``; returns the arguments, the params and the run's name
-    ``<variant>-<seed>``."""
+    """What a stage of one trained run parses: ``--run <variant>-<seed>`` (checked against
+    ``train_runs.runs``) and ``--params``; returns the arguments (with ``variant`` and ``seed``
+    set from the run's name), the params and the run's name."""
     p = parser(description)
-    p.add_argument("--variant", required=True, help="variant name (one of train_runs.variants)")
-    p.add_argument("--seed", type=int, required=True, help="training seed (one of train_runs.seeds)")
+    p.add_argument("--run", required=True, metavar="VARIANT-SEED",
+                   help="the run, '<variant>-<seed>' (one of train_runs.runs), e.g. gnfactor-0")
     args = p.parse_args()
-    params = load(args, variant=args.variant, seed=args.seed)
-    return args, params, f"{args.variant}-{args.seed}"
+    params = load(args, run=args.run)
+    spec = params.train_runs.runs[args.run]
+    args.variant, args.seed = spec.variant, spec.seed
+    return args, params, args.run
 
 
 def check_registries(params: Params) -> None:
@@ -43,7 +45,7 @@ def check_registries(params: Params) -> None:
     for i, t in enumerate(params.tasks):
         check(t in TASK_NAMES, f"tasks[{i}]", f"unknown task '{t}'; known: {', '.join(TASK_NAMES)}")
     known = variant_names()
-    named = [(f"train_runs.variants[{i}]", v) for i, v in enumerate(params.train_runs.variants)]
+    named = [(f"train_runs.runs.{name}.variant", r.variant) for name, r in params.train_runs.runs.items()]
     named += [(f"report.saliency_variants[{i}]", v) for i, v in enumerate(params.report.saliency_variants)]
     named.append(("report.rollout_variant", params.report.rollout_variant))
     for key, v in named:
@@ -52,20 +54,16 @@ def check_registries(params: Params) -> None:
         check(name in known, f"variants.{name}", f"unknown variant; known: {', '.join(known)}")
 
 
-def load(args: argparse.Namespace, task: str | None = None, variant: str | None = None,
-         seed: int | None = None) -> Params:
+def load(args: argparse.Namespace, task: str | None = None, run: str | None = None) -> Params:
     """Params of ``args.params``, checked against the schema and the registries, and the stage's
-    task, variant and seed (if given) against params; a ParamsError names the offending key."""
+    task and run (if given) against params; a ParamsError names the offending key."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     params = load_params(args.params, check_names=check_registries)
     if task is not None and task not in params.tasks:
         raise ParamsError(f"params key 'tasks': task '{task}' is not in tasks ({', '.join(params.tasks)})")
-    if variant is not None and variant not in params.train_runs.variants:
-        raise ParamsError(f"params key 'train_runs.variants': variant '{variant}' is not listed "
-                          f"({', '.join(params.train_runs.variants)})")
-    if seed is not None and seed not in params.train_runs.seeds:
-        raise ParamsError(f"params key 'train_runs.seeds': seed {seed} is not listed "
-                          f"({', '.join(map(str, params.train_runs.seeds))})")
+    if run is not None and run not in params.train_runs.runs:
+        raise ParamsError(f"params key 'train_runs.runs': run '{run}' is not listed "
+                          f"({', '.join(params.train_runs.runs)})")
     return params
 
 

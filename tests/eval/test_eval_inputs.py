@@ -54,12 +54,12 @@ def _stage(tmp_path: Path, eval_section: dict | None, *args: str) -> subprocess.
 
 
 def test_stage_exits_2_on_demo_seed_overlap(tmp_path):
-    r = _stage(tmp_path, {"seeds": [0, 10_000_000]}, "--variant", "3dda", "--seed", "0")
+    r = _stage(tmp_path, {"seeds": [0, 10_000_000]}, "--run", "3dda-0")
     assert r.returncode == 2 and "eval.seeds[1]" in r.stderr, r.stderr
 
 
 def test_stage_exits_2_on_missing_checkpoint(tmp_path):
-    r = _stage(tmp_path, None, "--variant", "3dda", "--seed", "0")
+    r = _stage(tmp_path, None, "--run", "3dda-0")
     assert r.returncode == 2 and "runs/train/3dda-0/model.safetensors is missing" in r.stderr, r.stderr
     assert not (tmp_path / "runs" / "eval").exists()
 

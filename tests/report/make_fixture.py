@@ -2,8 +2,9 @@
 
 Every number below is chosen by hand (success per eval seed, lengths, losses); images are
 small synthetic drawings.  Rerun after a schema change: ``python tests/report/make_fixture.py``.
-The numbers are set so that claim 1 is supported, claim 3v is not supported (tau-only is
-clearly better here) and claim 2 is inconclusive.
+The numbers are set so that, across 3 training runs per variant, claim 1 is supported, claim 3v is
+not supported (tau-only is clearly better here) and claim 2 is inconclusive; claim 6's
+3dda_transformer has a single run, so it cannot be tested (inconclusive).
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ SUCCESS = {
     "3dda_transformer": {"pick_cube": [0.8, 0.8, 0.8, 0.8, 0.6], "stack_cube": [0.4, 0.4, 0.4, 0.6, 0.4]},
     "3dda_hypertasr": {"pick_cube": [0.8, 0.6, 1.0, 1.0, 0.8], "stack_cube": [0.4, 0.4, 0.6, 0.2, 0.4]},
 }
+RUNS = {"gnfactor": (0, 1, 2), "gnfactor_hypertasr": (0, 1, 2), "gnfactor_hypertasr_tau": (0, 1, 2),
+        "3dda": (0, 1, 2), "3dda_transformer": (0,), "3dda_hypertasr": (0, 1, 2)}
+"""Training seeds per variant: 3 runs each, except 3dda_transformer's one (claim 6 untestable)."""
 ORACLE = {"pick_cube": [1.0, 1.0, 1.0, 1.0, 1.0], "stack_cube": [1.0, 0.8, 1.0, 1.0, 0.8]}
 # keyposes a successful episode uses: the baselines take one more
 SUCCESS_LEN = {"gnfactor": 4, "gnfactor_hypertasr": 3, "gnfactor_hypertasr_tau": 3, "3dda": 4,
@@ -40,7 +44,17 @@ SECONDS = {"gnfactor": 150.5, "gnfactor_hypertasr": 140.25, "gnfactor_hypertasr_
            "3dda_transformer": 200.5, "3dda_hypertasr": 204.5}
 
 
-def _episodes(variant: str, rates: dict[str, list[float]]) -> tuple[list[dict], dict]:
+def run_rates(rates: dict[str, list[float]], seed: int) -> dict[str, list[float]]:
+    """Seed 0: ``rates``; seed 1: stack_cube 0.2 higher; seed 2: pick_cube 0.2 lower (clipped to [0, 1],
+    and the eval seeds' order rotated by the seed): run means spread by about 0.1."""
+    out = {}
+    for t, r in rates.items():
+        shift = 0.2 if (seed, t) == (1, "stack_cube") else -0.2 if (seed, t) == (2, "pick_cube") else 0.0
+        out[t] = [round(min(1.0, max(0.0, x + shift)), 1) for x in np.roll(r, seed).tolist()]
+    return out
+
+
+def _episodes(variant: str, rates: dict[str, list[float]], train_seed) -> tuple[list[dict], dict]:
     rows, tasks = [], {}
     for t in TASKS:
         lengths, lsucc, fails = [], [], {}
@@ -50,7 +64,7 @@ def _episodes(variant: str, rates: dict[str, list[float]]) -> tuple[list[dict], 
                 ok = e < n_ok
                 reason = "" if ok else ("keypose limit" if e % 2 else "planner failure")
                 used = SUCCESS_LEN[variant] + (t == "stack_cube") if ok else (MAX_KEYPOSES if e % 2 else 2)
-                rows.append(dict(variant=variant, train_seed=0 if variant != "oracle" else "", eval_seed=s, task=t,
+                rows.append(dict(variant=variant, train_seed="" if train_seed is None else train_seed, eval_seed=s, task=t,
                                  episode=e, seed=1000 * s + e, variation=e % 3, instruction=f"{t} {e % 3}",
                                  success=int(ok), keyposes_used=used, failure_reason=reason, detail=""))
                 lengths.append(used)
@@ -68,7 +82,7 @@ def _episodes(variant: str, rates: dict[str, list[float]]) -> tuple[list[dict], 
 
 def _write_eval(folder: Path, variant: str, rates: dict[str, list[float]], train_seed) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    rows, tasks = _episodes(variant, rates)
+    rows, tasks = _episodes(variant, rates, train_seed)
     with (folder / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
         w.writeheader()
@@ -80,7 +94,7 @@ def _write_eval(folder: Path, variant: str, rates: dict[str, list[float]], train
                                     "success": round(succ, 4), "length": round(length, 4), "tasks": tasks})
 
 
-def _write_offline(folder: Path, variant: str, rates: dict[str, list[float]]) -> None:
+def _write_offline(folder: Path, variant: str, rates: dict[str, list[float]], seed: int) -> None:
     """Offline metrics that track closed-loop success, except that the voxel variants' stack_cube
     hit rate is inflated (a calibration below 1)."""
     tasks = {}
@@ -90,7 +104,7 @@ def _write_offline(folder: Path, variant: str, rates: dict[str, list[float]]) ->
         tasks[t] = {"hit_rate": round(hit, 4), "open_loop_success": round(0.8 * s, 4),
                     "gripper_accuracy": round(0.7 + 0.3 * s, 4), "noop_rate": round(0.3 * (1 - s), 4),
                     "pos_err_cm_median": round(6.0 - 4.0 * s, 4), "rot_err_deg_median": round(20.0 - 15.0 * s, 4)}
-    _json(folder / "metrics.json", {"variant": variant, "train_seed": 0, "profile": "fixture", "tasks": tasks})
+    _json(folder / "metrics.json", {"variant": variant, "train_seed": seed, "profile": "fixture", "tasks": tasks})
 
 
 def _json(path: Path, data) -> None:
@@ -118,19 +132,25 @@ def main() -> None:
     if ROOT.exists():
         shutil.rmtree(ROOT)
     runs = ROOT / "runs"
-    for v, rates in SUCCESS.items():
+    for v, base in SUCCESS.items():
         paradigm = "voxel" if v.startswith("gnfactor") else "pointcloud"
-        tr = runs / "train" / f"{v}-0"
-        losses = [round(3.0 - 0.4 * i - (0.3 if "hypertasr" in v else 0.0) * i / 4, 4) for i in range(5)]
-        _json(tr / "metrics.json", {"variant": v, "seed": 0, "paradigm": paradigm, "parameters": PARAMS[v][0],
-                                    "trainable_parameters": PARAMS[v][1], "steps": 40, "profile": "fixture",
-                                    "final_losses": {"total": losses[-1]}})
-        live = tr / "live" / "plots" / "metrics" / "train"
-        live.mkdir(parents=True, exist_ok=True)
-        (live / "total.tsv").write_text("step\ttotal\n" + "".join(f"{10 * i}\t{x}\n" for i, x in enumerate(losses)))
-        _json(runs / "timing" / f"{v}-0.json", {"s_per_1k_steps": SECONDS[v], "wall_s": SECONDS[v] / 25})
-        _write_eval(runs / "eval" / f"{v}-0", v, rates, 0)
-        _write_offline(runs / "offline" / f"{v}-0", v, rates)
+        for seed in RUNS[v]:
+            rates = run_rates(base, seed)
+            name = f"{v}-{seed}"
+            tr = runs / "train" / name
+            losses = [round(3.0 - 0.4 * i - (0.3 if "hypertasr" in v else 0.0) * i / 4 + 0.05 * seed, 4)
+                      for i in range(5)]
+            _json(tr / "metrics.json", {"variant": v, "seed": seed, "paradigm": paradigm, "parameters": PARAMS[v][0],
+                                        "trainable_parameters": PARAMS[v][1], "steps": 40, "profile": "fixture",
+                                        "final_losses": {"total": losses[-1]}})
+            live = tr / "live" / "plots" / "metrics" / "train"
+            live.mkdir(parents=True, exist_ok=True)
+            (live / "total.tsv").write_text("step\ttotal\n" + "".join(f"{10 * i}\t{x}\n"
+                                                                      for i, x in enumerate(losses)))
+            secs = SECONDS[v] + 2.0 * seed
+            _json(runs / "timing" / f"{name}.json", {"s_per_1k_steps": secs, "wall_s": secs / 25})
+            _write_eval(runs / "eval" / name, v, rates, seed)
+            _write_offline(runs / "offline" / name, v, rates, seed)
     _write_eval(runs / "oracle", "oracle", ORACLE, None)
     # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
     # (the eval stage's layout: rollouts/<task>_<kind>/frames.npy)

@@ -14,9 +14,11 @@ HYPER = {"voxel": {"training iterations": "40", "batch size": "2", "optimizer": 
 
 
 def fixture_results():
+    from make_fixture import RUNS
+
     from hypertasr.report.results import load_results
 
-    return load_results(FIXTURE, "fixture", TASKS, VARIANTS, (0,), SALIENCY, TASKS)
+    return load_results(FIXTURE, "fixture", TASKS, [(v, s) for v in VARIANTS for s in RUNS[v]], SALIENCY, TASKS)
 
 
 def build(out: Path) -> list[Path]:

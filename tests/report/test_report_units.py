@@ -59,11 +59,16 @@ def test_fixture_has_each_verdict():
     assert verdicts["1"] == "supported"
     assert verdicts["3v"] == "not supported"
     assert verdicts["2"] == "inconclusive"
+    assert verdicts["6"] == "inconclusive"  # one 3dda_transformer run: nothing to test across
 
 
-def test_unit_of_replication_is_eval_seed_averaged_over_tasks():
+def test_unit_of_replication_is_the_training_run():
     r = fixture_results()
-    np.testing.assert_allclose(r.avg_samples("gnfactor"), [0.1, 0.3, 0.1, 0.1, 0.3])
+    # seed 0: pick 0.28, stack 0.08; seed 1: stack 0.2 higher; seed 2: pick 0.2 lower (clipped)
+    np.testing.assert_allclose(r.run_success("gnfactor"), [0.18, 0.28, 0.08])
+    (v,) = [v for v in check_claims(r, 0.05, 0.05, 0.05) if v.claim.id == "1"]
+    assert (v.n_treatment, v.n_control) == (3, 3)
+    assert v.diff == pytest.approx(r.run_success("gnfactor_hypertasr").mean() - 0.18)
 
 
 def test_bad_eval_file_names_file_and_key(tmp_path):
@@ -101,6 +106,7 @@ def test_run_without_timed_steps_shows_a_dash(tmp_path):
     """A train run resumed from its final checkpoint times no steps (s_per_1k_steps null)."""
     import shutil
 
+    from make_fixture import RUNS
     from report_fixture import SALIENCY, TASKS, VARIANTS
 
     from hypertasr.report.builders import table8
@@ -108,9 +114,11 @@ def test_run_without_timed_steps_shows_a_dash(tmp_path):
 
     root = tmp_path / "root"
     shutil.copytree(FIXTURE, root)
-    t = root / "runs" / "timing" / f"{VARIANTS[0]}-0.json"
-    t.write_text(json.dumps({**json.loads(t.read_text()), "s_per_1k_steps": None}))
-    table = table8(load_results(root, "fixture", TASKS, VARIANTS, (0,), SALIENCY, TASKS))
+    for seed in RUNS[VARIANTS[0]]:  # every run of the variant: none timed
+        t = root / "runs" / "timing" / f"{VARIANTS[0]}-{seed}.json"
+        t.write_text(json.dumps({**json.loads(t.read_text()), "s_per_1k_steps": None}))
+    runs = [(v, s) for v in VARIANTS for s in RUNS[v]]
+    table = table8(load_results(root, "fixture", TASKS, runs, SALIENCY, TASKS))
     rows = {row[0]: row for row in table.rows()}
     assert rows[VARIANTS[0]][4] == "–"
     assert rows[VARIANTS[1]][4] != "–"

@@ -64,11 +64,10 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", variant: str 
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other processes slow the wall times)")
     print(f"episode time split (workers=1, last round): {_phase_split(last[1])}")
 
-    # The default profile's budget: every variant x train seed x eval seed x task x episode, at the
+    # The default profile's budget: every training run x eval seed x task x episode, at the
     # measured 2-worker throughput (this sample's tasks stand in for the suite).
     ev = params.eval
-    total = (len(params.train_runs.variants) * len(params.train_runs.seeds) * len(ev.seeds) * len(params.tasks)
-             * ev.episodes_per_task)
+    total = len(params.train_runs.runs) * len(ev.seeds) * len(params.tasks) * ev.episodes_per_task
     # CPU seconds do not grow with other processes' load as wall seconds do: an episode's own CPU
     # time (in its worker) and a stage's fixed start-up (interpreter, simulator, policy), spread
     # over 2 cores.
@@ -77,7 +76,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", variant: str 
     per_ep = statistics.fmean(ep_cpu)
     per_kp = sum(ep_cpu) / kps
     startup = max(0.0, median(cpu[2]) - sum(ep_cpu))
-    stages = len(params.train_runs.variants) * len(params.train_runs.seeds)
+    stages = len(params.train_runs.runs)
     est = stages * startup / 2 + total * per_ep / 2
     worst = stages * startup / 2 + total * per_kp * ev.max_keyposes / 2
     print(f"budget ({params.profile}): {stages} eval stages x {len(ev.seeds)} eval seeds x {len(params.tasks)} tasks x "

@@ -66,7 +66,7 @@ from hypertasr.train.sampling import BatchOrder
 
 BASELINE = {"voxel": "gnfactor", "pointcloud": "3dda"}
 """The baseline each paradigm's variants are compared with."""
-TARGET_HOURS = 2.0
+TARGET_HOURS = 3.0
 """Budget for training every variant (all seeds) at ``train.steps`` on the 2-core machine."""
 KEYPOSES_ROOT = Path("data/keyposes")
 LANGUAGE_DIR = Path("data/language")
@@ -350,7 +350,7 @@ def run_bench(repeats: int = 5, threads: int | None = None, params_path: str | P
     params = load_bench_params(params_path, overrides)
     names = list(variants or params.train_runs.variants)
     threads = threads or params.train.num_threads
-    seed = params.train_runs.seeds[0]
+    seed = params.train_runs.pairs[0][1]
     ctx = mp.get_context("spawn")  # a fresh interpreter per variant: its own peak RSS
     load0 = os.getloadavg()
     t0 = time.perf_counter()
@@ -390,7 +390,7 @@ def run_bench(repeats: int = 5, threads: int | None = None, params_path: str | P
     first = next((w.info for w in workers if w.info), {})
     mcfg = params.model_config()
     return {"rows": rows, "errors": errors, "params": params, "threads": threads, "repeats": repeats,
-            "warmup": warmup, "seeds": len(params.train_runs.seeds), "source": first.get("source", "?"),
+            "warmup": warmup, "runs": {v: len(params.train_runs.seeds(v)) for v in params.train_runs.variants}, "source": first.get("source", "?"),
             "batch_size": params.train.batch_size, "image_size": mcfg.image_size, "voxel_size": mcfg.voxel_size,
             "overrides": list(overrides), "load": (load0, load1), "wall": time.perf_counter() - t0,
             "torch_threads": first.get("threads")}
@@ -422,7 +422,7 @@ def format_report(res: dict[str, Any]) -> str:
     ]
     total_h = 0.0
     for r in rows.values():
-        hours = r.s_per_step * r.steps * res["seeds"] / 3600
+        hours = r.s_per_step * r.steps * res["runs"].get(r.variant, 1) / 3600
         total_h += hours
         base = BASELINE[r.paradigm]
         ratio = (f"{r.ratio:.2f} / {r.cpu_ratio:.2f} (vs {base})" if r.ratio is not None
@@ -435,10 +435,11 @@ def format_report(res: dict[str, Any]) -> str:
     for name, err in res["errors"].items():
         lines.append(f"| {name} | FAILED: {err.strip().splitlines()[-1]} |")
     verdict = "fits" if total_h <= TARGET_HOURS else "EXCEEDS"
-    cpu_h = sum(r.cpu_s * r.steps * res["seeds"] for r in rows.values()) / 3600
+    cpu_h = sum(r.cpu_s * r.steps * res["runs"].get(r.variant, 1) for r in rows.values()) / 3600
+    n_runs = sum(res["runs"].get(r.variant, 1) for r in rows.values())
     lines += [
         "",
-        f"projected training of {len(rows)} variants x {res['seeds']} seed(s) at their train steps "
+        f"projected training of {len(rows)} variants, {n_runs} runs (train_runs.runs), at their train steps "
         f"(train.steps={p.train.steps}), one run after another at {res['threads']} thread(s): "
         f"{total_h:.2f} h wall ({cpu_h:.2f} h by CPU time) -> {verdict} the {TARGET_HOURS:g} h target",
         "(update_step + scheduler + per-step batch only; checkpoints, logging and start-up excluded)",

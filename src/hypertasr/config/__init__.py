@@ -21,6 +21,7 @@ from hypertasr.config.sections import (
     LanguageParams,
     OfflineParams,
     ReportParams,
+    RunSpec,
     TrainRuns,
     ValParams,
     max_episode_seed,
@@ -29,7 +30,7 @@ from hypertasr.config.train import TrainConfig
 
 __all__ = [
     "EPISODES_PER_SEED", "EPISODE_SEED_LIMIT", "SEEDS_LIMIT", "BackboneConfig", "DemoParams", "EvalParams",
-    "KeyposeParams", "LanguageParams", "ModelConfig", "OfflineParams", "Params", "ParamsError", "ReportParams",
+    "KeyposeParams", "LanguageParams", "ModelConfig", "OfflineParams", "Params", "ParamsError", "ReportParams", "RunSpec",
     "TorchvisionBackboneConfig", "TrainConfig", "TrainRuns", "VAEConfig", "ValParams", "check", "checker", "from_dict",
     "load_params", "max_episode_seed", "read_yaml", "to_dict",
 ]

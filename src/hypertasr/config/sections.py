@@ -9,7 +9,7 @@ those registries.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from hypertasr.config.schema import check as _check
 
@@ -102,20 +102,47 @@ class LanguageParams:
         _check(4 <= self.max_length <= 256, f"{key}.max_length", f"must be in [4, 256], got {self.max_length}")
 
 
+RUN_SEEDS_LIMIT = 1000
+"""Training seeds are in [0, RUN_SEEDS_LIMIT)."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    variant: str = ""
+    """The variant trained (a key of the variant registry)."""
+    seed: int = 0
+    """Its training seed."""
+
+
 @dataclass(frozen=True)
 class TrainRuns:
-    variants: tuple[str, ...] = ()
-    """Variants to train and evaluate (the train@/eval@ matrix's first axis)."""
-    seeds: tuple[int, ...] = (0,)
-    """Training seeds (the matrix's second axis)."""
+    runs: dict[str, RunSpec] = field(default_factory=dict)
+    """Trained runs by name, ``<variant>-<seed>: {variant: ..., seed: ...}``: the train@, offline@
+    and eval@ stages iterate over it (``foreach``), so the name is the stage's and the run
+    directory's.  Variants may have different numbers of seeds: the claims' variants get several,
+    ablations may get one."""
+
+    @property
+    def pairs(self) -> tuple[tuple[str, int], ...]:
+        """(variant, seed) of every run, in the order listed."""
+        return tuple((r.variant, r.seed) for r in self.runs.values())
+
+    @property
+    def variants(self) -> tuple[str, ...]:
+        """Every variant with a run, in order of first appearance."""
+        return tuple(dict.fromkeys(v for v, _ in self.pairs))
+
+    def seeds(self, variant: str) -> tuple[int, ...]:
+        """Training seeds of ``variant``'s runs, ascending."""
+        return tuple(sorted(s for v, s in self.pairs if v == variant))
 
     def validate(self, key: str) -> None:
-        _check(len(self.variants) > 0, f"{key}.variants", "must name at least one variant")
-        _check(len(set(self.variants)) == len(self.variants), f"{key}.variants", "lists a variant twice")
-        _check(len(self.seeds) > 0 and len(set(self.seeds)) == len(self.seeds), f"{key}.seeds",
-               "must be a non-empty list of distinct seeds")
-        for i, s in enumerate(self.seeds):
-            _check(0 <= s < 1000, f"{key}.seeds[{i}]", f"must be in [0, 1000), got {s}")
+        _check(len(self.runs) > 0, f"{key}.runs", "must name at least one run")
+        for name, r in self.runs.items():
+            _check(0 <= r.seed < RUN_SEEDS_LIMIT, f"{key}.runs.{name}.seed",
+                   f"must be in [0, {RUN_SEEDS_LIMIT}), got {r.seed}")
+            _check(name == f"{r.variant}-{r.seed}", f"{key}.runs.{name}",
+                   f"a run is named '<variant>-<seed>': expected '{r.variant}-{r.seed}'")
 
 
 SEEDS_LIMIT = 1000
@@ -167,7 +194,7 @@ class ReportParams:
     saliency_episode: int = 0
     """Demo episode (index in data/keyposes/<task>) whose keyposes the maps are computed on."""
     saliency_seed: int = 0
-    """Training seed of the runs the maps come from (one of train_runs.seeds)."""
+    """Training seed of the runs the maps come from (``<variant>-<seed>`` must be in train_runs.runs)."""
     rollout_variant: str = "3dda_hypertasr"
     """Variant whose rollout strips (a successful and a failed episode per task) the report shows."""
     alpha: float = 0.05
@@ -177,6 +204,9 @@ class ReportParams:
     a claim is 'not supported' when the data rule out an effect this large."""
     equivalence_margin: float = 0.05
     """Claim 6 ('roughly equal'): equivalent when the difference is within +- this (TOST)."""
+    claim_ci_target: float = 0.05
+    """The 95% CI half-width (success rate, 0.05 = 5 points) the report's power calculation projects
+    the training runs for."""
     commit: str = ""
     """Commit shown on the page; pass it with `dvc exp run -S report.commit=$(git rev-parse HEAD)`.
     Empty by default so that the report's bytes do not change on every commit."""
@@ -187,6 +217,8 @@ class ReportParams:
         _check(0 <= self.min_effect <= 1, f"{key}.min_effect", f"must be in [0, 1], got {self.min_effect}")
         _check(0 < self.equivalence_margin <= 1, f"{key}.equivalence_margin",
                f"must be in (0, 1], got {self.equivalence_margin}")
+        _check(0 < self.claim_ci_target <= 1, f"{key}.claim_ci_target",
+               f"must be in (0, 1], got {self.claim_ci_target}")
         _check(all(c in "0123456789abcdef" for c in self.commit) and len(self.commit) <= 40, f"{key}.commit",
                f"must be empty or a hex commit id, got {self.commit!r}")
 
@@ -195,9 +227,8 @@ class ReportParams:
         for i, t in enumerate(self.saliency_tasks):
             _check(t in tasks, f"report.saliency_tasks[{i}]", f"task '{t}' is not in tasks")
         for i, v in enumerate(self.saliency_variants):
-            _check(v in runs.variants, f"report.saliency_variants[{i}]",
-                   f"variant '{v}' is not in train_runs.variants")
+            _check((v, self.saliency_seed) in runs.pairs, "report.saliency_seed",
+                   f"run '{v}-{self.saliency_seed}' (report.saliency_variants[{i}] at this seed) is not in "
+                   "train_runs.runs")
         _check(self.rollout_variant in runs.variants, "report.rollout_variant",
-               f"variant '{self.rollout_variant}' is not in train_runs.variants")
-        _check(self.saliency_seed in runs.seeds, "report.saliency_seed",
-               f"seed {self.saliency_seed} is not in train_runs.seeds")
+               f"variant '{self.rollout_variant}' has no run in train_runs.runs")

@@ -22,6 +22,7 @@ from hypertasr.report.claims import check_claims, criteria_text
 from hypertasr.report.format import fmt_float
 from hypertasr.report.page import Figure, Section, render_html, render_markdown
 from hypertasr.report.paper import paper_numbers
+from hypertasr.report.power import mean_halfwidth
 from hypertasr.report.results import Results
 from hypertasr.report.tables import Table, write_report_table
 
@@ -48,6 +49,8 @@ class ReportSettings:
     alpha: float = 0.05
     min_effect: float = 0.05
     equivalence_margin: float = 0.05
+    ci_target: float = 0.05
+    """The 95% CI half-width the power calculation aims claims at (success rate)."""
     commit: str = ""
 
 
@@ -63,38 +66,45 @@ def _load_frames(path: Path | None) -> np.ndarray | None:
     return np.load(Path(path) / "frames.npy", allow_pickle=False)
 
 
+def _nan_none(x: float) -> float | None:
+    return None if x != x else fmt_float(x)
+
+
 def _metrics(r: Results, verdicts) -> dict:
     out: dict = {"profile": r.profile, "variants": {}}
     for v in r.variants:
         if not r.has_eval(v):
             continue
-        a, ln = r.avg_samples(v), r.avg_lengths(v)
-        out["variants"][v] = {"success": fmt_float(float(a.mean())), "success_std": fmt_float(B.std(a)),
-                              "length": fmt_float(float(ln.mean())),
+        a, ln = r.run_success(v), r.run_lengths(v)
+        out["variants"][v] = {"success": fmt_float(float(a.mean())), "success_ci95": _nan_none(mean_halfwidth(a)),
+                              "runs": len(a), "length": fmt_float(float(ln.mean())),
                               "tasks": {t: fmt_float(float(r.task_samples(v, t).mean())) for t in r.tasks}}
     if r.oracle is not None:
         out["oracle"] = {"success": fmt_float(float(np.mean([r.oracle.tasks[t].success_mean for t in r.tasks]))),
                          "tasks": {t: fmt_float(r.oracle.tasks[t].success_mean) for t in r.tasks}}
     if r.offline:
         rho, _, n = B.calibration(r)
-        out["offline"] = {"calibration_spearman": None if rho != rho else fmt_float(rho), "pairs": n,
+        out["offline"] = {"calibration_spearman": _nan_none(rho), "pairs": n,
                           "variants": {v: fmt_float(float(np.mean([r.offline_task(v, t) for t in r.tasks])))
-                                       for v in r.variants if all((v, s) in r.offline for s in r.train_seeds)}}
-    out["claims"] = {v.claim.id: {"verdict": v.verdict, "diff": fmt_float(v.diff),
-                                  "p": None if v.p != v.p else fmt_float(v.p)} for v in verdicts}
+                                       for v in r.variants if r.has_offline(v)}}
+    out["claims"] = {v.claim.id: {"verdict": v.verdict, "diff": fmt_float(v.diff), "p": _nan_none(v.p),
+                                  "ci95_halfwidth": _nan_none((v.ci[1] - v.ci[0]) / 2),
+                                  "runs": [v.n_treatment, v.n_control]} for v in verdicts}
     return out
 
 
 def _success_csv(r: Results) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["variant", "paradigm", "success", "std"])
+    w.writerow(["variant", "paradigm", "success", "ci95", "runs"])
     for v in r.variants:
         if r.has_eval(v):
-            a = r.avg_samples(v)
-            w.writerow([v, get_variant(v).paradigm, f"{100 * a.mean():.2f}", f"{100 * B.std(a):.2f}"])
+            a = r.run_success(v)
+            hw = mean_halfwidth(a)
+            w.writerow([v, get_variant(v).paradigm, f"{100 * a.mean():.2f}", "" if hw != hw else f"{100 * hw:.2f}",
+                        len(a)])
     if r.oracle is not None:
-        w.writerow(["oracle", "-", f"{100 * np.mean([r.oracle.tasks[t].success_mean for t in r.tasks]):.2f}", ""])
+        w.writerow(["oracle", "-", f"{100 * np.mean([r.oracle.tasks[t].success_mean for t in r.tasks]):.2f}", "", ""])
     return buf.getvalue()
 
 
@@ -120,8 +130,10 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     t11, t8 = B.table11(r), B.table8(r)
     t_hyp = [B.table_hyper(hyper, p) for p in ("voxel", "pointcloud") if p in hyper]
     t_claims, t_var, t_fail = B.table_claims(verdicts), B.table_variants(r), B.table_failures(r)
+    ev = next(iter(r.evals.values()))
+    t_power = B.table_power(verdicts, s.ci_target, s.alpha, ev.episodes_per_task, len(ev.eval_seeds))
     t_off = [B.table_offline(r)] if r.offline else []
-    for t in (t1, t3, *t_abl, t11, *t_hyp, t_claims, t_var, t_fail, *t_off):
+    for t in (t1, t3, *t_abl, t11, *t_hyp, t_claims, t_power, t_var, t_fail, *t_off):
         written += write_report_table(tabs, t)
     written += write_report_table(tabs / "compute", t8)
 
@@ -158,8 +170,8 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     counts = {k: sum(v.verdict == k for v in verdicts) for k in ("supported", "not supported", "inconclusive")}
     bench = paper_numbers()["benchmark"]
     title = "HyperTASR on ManiSkill3: reproduction report"
-    subtitle = (f"Profile **{r.profile}** · tasks: {len(r.tasks)} · variants: {len(r.variants)} · train seeds: "
-                f"{', '.join(map(str, r.train_seeds))}",
+    subtitle = (f"Profile **{r.profile}** · tasks: {len(r.tasks)} · variants: {len(r.variants)} · training runs: "
+                f"{sum(map(len, r.seeds.values()))}",
                 f"Commit: `{s.commit}`" if s.commit else
                 "Commit: not pinned (the page holds no commit so that its bytes stay reproducible; "
                 "`git log -1 -- reports/` names the commit that holds it, and "
@@ -170,10 +182,15 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     if r.profile == "toy":
         banner += " This is the **toy** profile (CI sizes): the numbers check the pipeline, not the method."
     sections = [
-        Section("claims", "Claims", (criteria_text(s.alpha, s.min_effect, s.equivalence_margin),), (t_claims,)),
+        Section("claims", "Claims", (criteria_text(s.alpha, s.min_effect, s.equivalence_margin),
+                                     "The power calculation below splits the spread of the training runs into "
+                                     "what more eval episodes would remove and what only more runs average out, "
+                                     f"and projects the runs per variant that give a 95% CI half-width of at "
+                                     f"most {100 * s.ci_target:.0f} points."), (t_claims, t_power)),
         Section("main", "Main results (Table 1)", (), (t1, Figure(f_bars, "Success per task and on average, every "
-                                                                     "variant; error bars: std over replicates; "
-                                                                     "black marks: the oracle."))),
+                                                                     "variant; error bars: per task, std over "
+                                                                     "eval seeds; average, 95% CI over training "
+                                                                     "runs; black marks: the oracle."))),
         Section("ablation", "Ablations (Tables 3, 9, 10)", (), (t3, *t_abl)),
         *[Section("offline", "Offline keypose metric", (
             "Each trained policy predicts the next keypose of every sample of the held-out validation demos "

@@ -2,8 +2,9 @@
 
 Which rows a table holds follows from the variants' spec fields (paradigm, awareness,
 condition, generated parameters, distillation), never from their names.  Success is shown in
-percent, mean ± std over the replicates: eval seeds, pooled over train seeds (sample std,
-ddof=1; 0 with a single replicate).
+percent.  A variant's average is the mean over its training runs (each run: the mean over its eval
+seeds and the tasks), ± the 95% CI half-width over runs (none with one run); a per-task cell is
+the mean ± std over the eval seeds, pooled over runs (sample std, ddof=1; 0 with one replicate).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from scipy.stats import rankdata, spearmanr
 from hypertasr.models.variants import VariantSpec, get_variant
 from hypertasr.report.format import Cell, bold_best, params_m, pct
 from hypertasr.report.paper import paper_avg, paper_numbers, paper_std
+from hypertasr.report.power import mean_halfwidth
 from hypertasr.report.results import Results
 from hypertasr.report.tables import Table
 
@@ -62,8 +64,9 @@ def _task_cell(r: Results, v: str, t: str) -> Cell:
 
 
 def _avg_cell(r: Results, v: str) -> Cell:
-    x = r.avg_samples(v)
-    return Cell(pct(float(x.mean())), pct(std(x)))
+    x = r.run_success(v)
+    hw = mean_halfwidth(x)
+    return Cell(pct(float(x.mean())), None if hw != hw else pct(hw))
 
 
 def _oracle_task_cell(r: Results, t: str) -> Cell:
@@ -96,16 +99,17 @@ def average_ranks(r: Results, variants: Sequence[str]) -> dict[str, float]:
 def table1(r: Results) -> Table:
     vs = main_variants(r)
     ranks = average_ranks(r, vs)
-    rows = [[v, _avg_cell(r, v), Cell(ranks[v]), *(_task_cell(r, v, t) for t in r.tasks),
+    rows = [[v, str(len(r.seeds[v])), _avg_cell(r, v), Cell(ranks[v]), *(_task_cell(r, v, t) for t in r.tasks),
              _paper_cell("table1", v)] for v in vs]
-    _bold_columns(rows, range(1, 3 + len(r.tasks)))
-    _bold_columns(rows, [2], higher=False)
+    _bold_columns(rows, range(2, 4 + len(r.tasks)))
+    _bold_columns(rows, [3], higher=False)
     groups = [("", tuple(map(tuple, rows)))]
     if r.oracle is not None:
         groups.append(("Reference: ground-truth keyposes through the same executor", (
-            ("oracle", _oracle_avg_cell(r), "–", *(_oracle_task_cell(r, t) for t in r.tasks), "–"),)))
-    return Table("table1_success", "Table 1 analogue: success rate (%) per task, mean ± std over eval seeds",
-                 ("Variant", "Avg. success ↑", "Avg. rank ↓", *r.tasks, "RLBench avg. (paper)"), tuple(groups),
+            ("oracle", "–", _oracle_avg_cell(r), "–", *(_oracle_task_cell(r, t) for t in r.tasks), "–"),)))
+    return Table("table1_success", "Table 1 analogue: success rate (%) per task",
+                 ("Variant", "Runs", "Avg. success ↑", "Avg. rank ↓", *r.tasks, "RLBench avg. (paper)"),
+                 tuple(groups),
                  label="tab:ours_main",
                  note=_replicates(r) + " Last column: the paper's Table 1 on RLBench, a different benchmark "
                  "(reference only). The oracle is not ranked.")
@@ -117,12 +121,12 @@ def table3(r: Results) -> Table:
         vs = _paradigm_variants(r, p)
         if not vs:
             continue
-        rows = [[v, get_variant(v).paper_row, _avg_cell(r, v),
+        rows = [[v, get_variant(v).paper_row, str(len(r.seeds[v])), _avg_cell(r, v),
                  Cell(paper_avg("table3", v), paper_std("table3", v), digits=2)] for v in vs]
-        _bold_columns(rows, [2])
+        _bold_columns(rows, [3])
         groups.append((PARADIGM_TITLES[p], tuple(map(tuple, rows))))
     return Table("table3_ablation", "Table 3 analogue: ablation summary, average success rate (%)",
-                 ("Variant", "Paper row", "Ours", "RLBench (paper)"), tuple(groups), label="tab:ours_ablation",
+                 ("Variant", "Paper row", "Runs", "Ours", "RLBench (paper)"), tuple(groups), label="tab:ours_ablation",
                  note=_replicates(r) + " RLBench column: the paper's Table 3 (a different benchmark).")
 
 
@@ -147,8 +151,9 @@ def table11(r: Results) -> Table:
         rows = []
         for v in vs:
             cells = [Cell(float(r.task_lengths(v, t).mean()), std(r.task_lengths(v, t))) for t in r.tasks]
-            a = r.avg_lengths(v)
-            rows.append([v, Cell(float(a.mean()), std(a)), *cells, _paper_cell("table11", v)])
+            a = r.run_lengths(v)
+            hw = mean_halfwidth(a)
+            rows.append([v, Cell(float(a.mean()), None if hw != hw else hw), *cells, _paper_cell("table11", v)])
         _bold_columns(rows, range(1, 2 + len(r.tasks)), higher=False)
         groups.append((PARADIGM_TITLES[p], tuple(map(tuple, rows))))
     if r.oracle is not None:
@@ -164,8 +169,8 @@ def table8(r: Results) -> Table:
     """Compute cost.  The seconds come from runs/timing (wall clock): these bytes are machine-dependent."""
     rows = []
     for v in r.variants:
-        tr = [r.train[v, s] for s in r.train_seeds]
-        secs = np.array([r.timing[v, s] for s in r.train_seeds if r.timing[v, s] is not None])
+        tr = [r.train[k] for k in r.runs(v)]
+        secs = np.array([r.timing[k] for k in r.runs(v) if r.timing[k] is not None])
         paper = paper_numbers()["tables"]["table8"]["rows"].get(v, {})
         rows.append((v, get_variant(v).paradigm, params_m(tr[0].parameters), params_m(tr[0].trainable_parameters),
                      Cell(float(secs.mean()), digits=1) if secs.size else "–",
@@ -207,7 +212,7 @@ def table_failures(r: Results) -> Table:
                      | ({k for t in r.oracle.tasks.values() for k in t.failures} if r.oracle else set()))
     rows = []
     for v in [*r.variants, *(["oracle"] if r.oracle else [])]:
-        evs = [r.oracle] if v == "oracle" else [r.evals[v, s] for s in r.train_seeds if (v, s) in r.evals]
+        evs = [r.oracle] if v == "oracle" else [r.evals[k] for k in r.runs(v) if k in r.evals]
         if not evs:
             continue
         total = sum(t.episodes for ev in evs for t in ev.tasks.values())
@@ -221,7 +226,7 @@ def calibration(r: Results) -> tuple[float, float, int]:
     """(Spearman rho, two-sided p, n pairs) between the offline hit rate and closed-loop success
     over every (variant, task) pair, each averaged over train seeds (and eval seeds); NaN when
     either side is constant."""
-    vs = [v for v in r.variants if r.has_eval(v) and all((v, s) in r.offline for s in r.train_seeds)]
+    vs = [v for v in r.variants if r.has_eval(v) and r.has_offline(v)]
     hit = [r.offline_task(v, t) for v in vs for t in r.tasks]
     succ = [float(r.task_samples(v, t).mean()) for v in vs for t in r.tasks]
     if len(hit) < 3 or len(set(hit)) < 2 or len(set(succ)) < 2:
@@ -235,7 +240,7 @@ def table_offline(r: Results) -> Table:
     success, gripper accuracy, no-op rate and median errors (task means of each; train-seed means)."""
     rows = []
     for v in r.variants:
-        if not all((v, s) in r.offline for s in r.train_seeds):
+        if not r.has_offline(v):
             continue
 
         def mean(key: str, v: str = v) -> float:
@@ -260,9 +265,11 @@ def table_offline(r: Results) -> Table:
 
 def _replicates(r: Results) -> str:
     ev = next(iter(r.evals.values()))
-    n = len(ev.eval_seeds) * len(r.train_seeds)
-    return (f"± is the std over {n} replicates ({len(ev.eval_seeds)} eval seeds × {len(r.train_seeds)} train "
-            f"seed{'s' if len(r.train_seeds) > 1 else ''}), {ev.episodes_per_task} episodes per task and seed.")
+    runs = sorted({len(s) for s in r.seeds.values()})
+    return (f"Avg.: the mean over a variant's training runs ({' or '.join(map(str, runs))} per variant), ± its "
+            f"95% CI half-width over runs (none with one run). Per task: mean ± std over "
+            f"{len(ev.eval_seeds)} eval seeds per run, pooled over runs; {ev.episodes_per_task} episodes per task "
+            f"and eval seed.")
 
 
 def table_claims(verdicts) -> Table:
@@ -271,17 +278,62 @@ def table_claims(verdicts) -> Table:
         c = v.claim
         unit = 100.0 if c.metric == "success" else 1.0
         u = " pts" if c.metric == "success" else " kp"
+        known = v.ci[0] == v.ci[0]
         rows.append((c.id, c.text, f"{c.treatment} vs {c.control}", f"{_signed(unit * v.diff)}{u}",
-                     f"[{_signed(unit * v.ci[0])}, {_signed(unit * v.ci[1])}]" if v.ci[0] == v.ci[0] else "–",
+                     f"[{_signed(unit * v.ci[0])}, {_signed(unit * v.ci[1])}]" if known else "–",
+                     f"{unit * (v.ci[1] - v.ci[0]) / 2:.1f}" if known else "–",
                      "–" if v.hedges_g != v.hedges_g else _signed(v.hedges_g, 2),
                      "–" if v.p != v.p else f"{v.p:.3f}", f"{v.n_treatment}/{v.n_control}", v.verdict,
                      "–" if v.paper_diff is None else _signed(v.paper_diff)))
     return Table("claims", "The paper's claims checked against our results",
-                 ("#", "Claim", "Comparison", "Δ (ours)", "CI", "Hedges g", "p", "n", "Verdict",
-                  "Δ RLBench (paper)"), (("", tuple(rows)),), label="tab:ours_claims",
-                 note="Δ = treatment − control (success in points, length in keyposes). p: the one-sided "
-                 "Welch test for the claimed direction (TOST for claim 6). Δ RLBench: the same difference in "
-                 "the paper's numbers (a different benchmark).")
+                 ("#", "Claim", "Comparison", "Δ (ours)", "95% CI", "± (half-width)", "Hedges g", "p", "n runs",
+                  "Verdict", "Δ RLBench (paper)"), (("", tuple(rows)),), label="tab:ours_claims",
+                 note="Δ = treatment − control (success in points, length in keyposes), over training runs "
+                 "(n runs: treatment/control). p: the one-sided Welch test for the claimed direction (TOST for "
+                 "claim 6). Δ RLBench: the same difference in the paper's numbers (a different benchmark).")
+
+
+def table_power(verdicts, target: float, alpha: float, episodes_per_task: int, eval_seeds: int) -> Table:
+    """The power calculation of the success claims: the between-run spread split into training and
+    eval-episode noise, the half-width now, the runs per arm that reach ``target``, and the
+    projected half-width for other numbers of runs and episodes."""
+    rows = []
+    factors = (1, 4)
+    ns = (3, 5, 10)
+    for v in verdicts:
+        pw = v.power
+        if pw is None:
+            continue
+        t, c = pw.treatment, pw.control
+
+        def sd(x: float) -> str:
+            return "–" if x != x else f"{100 * np.sqrt(x):.1f}"
+
+        known = t.var == t.var and c.var == c.var
+
+        def runs(n: int | None, known: bool = known) -> str:
+            return "–" if not known else (f"{n}" if n is not None else "> 1000")
+
+        proj = [pw.projected(n, f) for f in factors for n in ns]
+        rows.append((v.claim.id, f"{t.n}/{c.n}", f"{sd(t.var)} / {sd(c.var)}", f"{sd(t.eval_var)} / {sd(c.eval_var)}",
+                     f"{sd(t.train_var)} / {sd(c.train_var)}",
+                     "–" if pw.half_width != pw.half_width else f"{100 * pw.half_width:.1f}",
+                     runs(pw.runs_needed), runs(pw.runs_needed_no_eval_noise),
+                     *("–" if x != x else f"{100 * x:.1f}" for x in proj),
+                     "–" if pw.power_paper != pw.power_paper else f"{100 * pw.power_paper:.0f}%"))
+    cols = tuple(f"± at {n} runs, {f * episodes_per_task} ep." for f in factors for n in ns)
+    return Table("power", f"Power calculation of the success claims (target: 95% CI half-width ≤ "
+                 f"{100 * target:.0f} points)",
+                 ("#", "n runs", "SD of runs (pts)", "of which eval noise", "of which training",
+                  "± now", "runs/arm for target", "… with ∞ episodes", *cols, "power vs paper Δ"),
+                 (("", tuple(rows)),), label="tab:ours_power",
+                 note=f"Per arm (treatment / control). SD of runs: the spread of the runs' average success; eval "
+                 f"noise: its binomial part, from each run's per-task success over {episodes_per_task} episodes × "
+                 f"{eval_seeds} eval seeds per task, which more episodes shrink; training: the rest (seed, "
+                 f"initialisation, data order), which only more runs average out. '… with ∞ episodes' is the "
+                 f"floor more episodes cannot lower. ± at n runs, e episodes: the projected half-width with e "
+                 f"episodes per (task, eval seed). Power: of the one-sided Welch test at α = {alpha} to detect "
+                 f"the paper's RLBench difference with the current runs. – : needs ≥ 2 runs per arm.")
 
 
 def _signed(x: float, digits: int = 1) -> str:

@@ -1,9 +1,10 @@
-"""The paper's claims, checked against our numbers across seeds.
+"""The paper's claims, checked against our numbers across training runs.
 
-Unit of replication: one (train seed, eval seed) pair's success rate averaged over the tasks
-(the eval seeds of all train seeds pooled; with one train seed, n = number of eval seeds).  Eval
-seeds of one trained model share its training randomness, so the tests speak about these
-trained models, not about training in general.
+Unit of replication: one training run (``<variant>-<seed>``), its success rate averaged over its
+eval seeds and the tasks; n is the number of runs of each variant.  Eval seeds of one run share
+its training randomness, so they are not independent replicates of the variant: pooling them
+would speak about that one trained model, not about training the variant.  A variant with one
+run cannot be tested (inconclusive); :mod:`hypertasr.report.power` says how many runs would do.
 
 Directional claims ("A improves on B", effect = mean(A) - mean(B) in the claimed direction):
 
@@ -24,12 +25,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import stats
 
 from hypertasr.report.paper import paper_avg
+from hypertasr.report.power import CI_LEVEL, Arm, Power, power
 from hypertasr.report.results import Results
 
 
@@ -64,10 +66,12 @@ class Verdict:
     p_against: float
     """p-value of the test that decides 'not supported'."""
     ci: tuple[float, float]
-    """Welch 1 - 2*alpha confidence interval of the difference."""
+    """Welch 95% (``CI_LEVEL``) two-sided confidence interval of the difference."""
     verdict: str
     paper_diff: float | None
     """The same difference in the paper's RLBench numbers (percent points or keyposes)."""
+    power: Power | None = None
+    """For success claims: the variance decomposition, projected runs and power."""
 
 
 def default_claims() -> list[Claim]:
@@ -133,7 +137,7 @@ def check_claim(claim: Claim, samples: Callable[[str], np.ndarray], alpha: float
         return Verdict(claim, len(a), len(b), float(a.mean()), float(b.mean()), float(a.mean() - b.mean()), nan,
                        nan, nan, (nan, nan), "inconclusive", paper_diff)
     diff, se, df = _welch(a, b)
-    half = float(stats.t.ppf(1 - alpha, df)) * se if se > 0 else 0.0
+    half = float(stats.t.ppf(0.5 + CI_LEVEL / 2, df)) * se if se > 0 else 0.0
     ci = (diff - half, diff + half)
     if claim.kind == "equivalent":
         p_low = p_greater(diff, se, df, -margin)           # H0: diff <= -m
@@ -149,15 +153,21 @@ def check_claim(claim: Claim, samples: Callable[[str], np.ndarray], alpha: float
                    verdict, paper_diff)
 
 
-def check_claims(r: Results, alpha: float, min_effect: float, margin: float,
+def check_claims(r: Results, alpha: float, min_effect: float, margin: float, target: float = 0.05,
                  claims: list[Claim] | None = None) -> list[Verdict]:
-    """Every claim whose two variants were trained and evaluated."""
+    """Every claim whose two variants were trained and evaluated; success claims carry their power
+    record (``target``: the CI half-width to reach, in success rate)."""
     out = []
     for c in claims if claims is not None else default_claims():
         if not (r.has_eval(c.treatment) and r.has_eval(c.control)):
             continue
-        samples = r.avg_samples if c.metric == "success" else r.avg_lengths
-        out.append(check_claim(c, samples, alpha, min_effect, margin))
+        samples = r.run_success if c.metric == "success" else r.run_lengths
+        v = check_claim(c, samples, alpha, min_effect, margin)
+        if c.metric == "success":
+            arms = [Arm.of(r.run_success(x), r.run_eval_variance(x)) for x in (c.treatment, c.control)]
+            paper = None if v.paper_diff is None else v.paper_diff / 100
+            v = replace(v, power=power(*arms, target, alpha, paper))
+        out.append(v)
     return out
 
 
@@ -168,5 +178,6 @@ def criteria_text(alpha: float, min_effect: float, margin: float) -> str:
             f"rule out an effect that large; otherwise inconclusive. Claim 6 (equivalence): TOST with margin "
             f"±{100 * margin:.0f} points: supported when both one-sided tests reject; not supported when the "
             f"difference is significantly outside the margin; otherwise inconclusive. Unit of replication: one "
-            f"eval seed's success (or mean episode length) averaged over tasks, pooled over train seeds. "
-            f"Effect size: difference of means and Hedges' g; CI: Welch {100 * (1 - 2 * alpha):.0f}% interval.")
+            f"training run's success (or mean episode length), averaged over its eval seeds and the tasks; n "
+            f"counts runs, and a variant with one run cannot be tested. Effect size: difference of means and "
+            f"Hedges' g; CI: Welch {100 * CI_LEVEL:.0f}% two-sided interval.")

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 
 from hypertasr.models.variants import get_variant  # noqa: E402
 from hypertasr.report.builders import PARADIGM_TITLES, PARADIGMS, std  # noqa: E402
+from hypertasr.report.power import mean_halfwidth  # noqa: E402
 from hypertasr.report.results import Results  # noqa: E402
 
 DPI = 100
@@ -42,7 +43,8 @@ def save_png(fig, path: str | Path) -> Path:
 
 
 def success_bars(r: Results, path: str | Path) -> Path:
-    """Success per task and on average, every variant, error bars = std over replicates."""
+    """Success per task and on average, every variant; error bars: per task the std over eval seeds
+    (pooled over runs), on average the 95% CI over training runs (none with one run)."""
     vs = [v for v in r.variants if r.has_eval(v)]
     colors = variant_colors(vs)
     cols = [*r.tasks, "average"]
@@ -51,10 +53,10 @@ def success_bars(r: Results, path: str | Path) -> Path:
         w = 0.8 / max(len(vs) + (r.oracle is not None), 1)
         x = np.arange(len(cols))
         for i, v in enumerate(vs):
-            samples = [r.task_samples(v, t) for t in r.tasks] + [r.avg_samples(v)]
+            samples = [r.task_samples(v, t) for t in r.tasks] + [r.run_success(v)]
+            err = [100 * std(s) for s in samples[:-1]] + [100 * np.nan_to_num(mean_halfwidth(samples[-1]))]
             ax.bar(x + (i - len(vs) / 2) * w + w / 2, [100 * s.mean() for s in samples], w,
-                   yerr=[100 * std(s) for s in samples], color=colors[v], label=v, error_kw={"lw": 0.7},
-                   capsize=1.5)
+                   yerr=err, color=colors[v], label=v, error_kw={"lw": 0.7}, capsize=1.5)
         if r.oracle is not None:
             o = [np.array(r.oracle.tasks[t].success_per_seed) for t in r.tasks]
             o.append(np.mean(o, axis=0))
@@ -78,8 +80,8 @@ def training_curves(r: Results, path: str | Path, curve: str = "total") -> Path:
             for v in r.variants:
                 if get_variant(v).paradigm != p:
                     continue
-                for k, s in enumerate(r.train_seeds):
-                    pts = r.train[v, s].curves.get(curve, ())
+                for k, key in enumerate(r.runs(v)):
+                    pts = r.train[key].curves.get(curve, ())
                     if pts:
                         steps, vals = zip(*pts, strict=True)
                         ax.plot(steps, vals, color=colors[v], lw=1.1, ls="-" if k == 0 else "--",

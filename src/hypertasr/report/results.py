@@ -84,7 +84,8 @@ class Results:
     profile: str
     tasks: tuple[str, ...]
     variants: tuple[str, ...]
-    train_seeds: tuple[int, ...]
+    seeds: dict[str, tuple[int, ...]]
+    """variant -> its training seeds (the runs of train_runs.runs), ascending."""
     train: dict[tuple[str, int], TrainResult]
     evals: dict[tuple[str, int], EvalResult]
     oracle: EvalResult | None
@@ -98,29 +99,50 @@ class Results:
     """(variant, train seed) -> the offline keypose metric; empty when no run has one."""
 
     # ------------------------------------------------------------- aggregation
+    def runs(self, variant: str) -> list[tuple[str, int]]:
+        """The (variant, seed) keys of ``variant``'s runs."""
+        return [(variant, s) for s in self.seeds.get(variant, ())]
+
     def task_samples(self, variant: str, task: str) -> np.ndarray:
         """Per-(train seed, eval seed) success of ``task``, pooled over train seeds. (n,)"""
-        return np.array([s for seed in self.train_seeds for s in self.evals[variant, seed].tasks[task]
-                         .success_per_seed], dtype=np.float64)
+        return np.array([s for k in self.runs(variant) for s in self.evals[k].tasks[task].success_per_seed],
+                        dtype=np.float64)
 
-    def avg_samples(self, variant: str) -> np.ndarray:
-        """The unit of replication of the claim tests: one eval seed's success averaged over the
-        tasks, one value per (train seed, eval seed). (n,)"""
-        return np.mean([self.task_samples(variant, t) for t in self.tasks], axis=0)
+    def run_success(self, variant: str) -> np.ndarray:
+        """The claims' unit of replication: each training run's success, averaged over its eval seeds
+        and the tasks (every task weighs the same). (n runs,)"""
+        return np.array([np.mean([self.evals[k].tasks[t].success_mean for t in self.tasks])
+                         for k in self.runs(variant)], dtype=np.float64)
+
+    def run_lengths(self, variant: str) -> np.ndarray:
+        """Each training run's mean episode length (keyposes), averaged the same way. (n runs,)"""
+        return np.array([np.mean([np.mean(_lengths(self.evals[k].tasks[t])) for t in self.tasks])
+                         for k in self.runs(variant)], dtype=np.float64)
+
+    def run_eval_variance(self, variant: str) -> np.ndarray:
+        """Per run: the binomial variance of its success (as ``run_success`` averages it) that the
+        eval episodes alone add, sum_t p_t (1 - p_t) / (episodes_t T^2), with p_t the run's success
+        on task t; the part of the between-run variance that more episodes would remove. (n runs,)"""
+        out = []
+        for k in self.runs(variant):
+            ts = self.evals[k].tasks
+            out.append(sum(ts[t].success_mean * (1 - ts[t].success_mean) / ts[t].episodes for t in self.tasks)
+                       / len(self.tasks) ** 2)
+        return np.array(out, dtype=np.float64)
 
     def task_lengths(self, variant: str, task: str) -> np.ndarray:
-        return np.array([x for seed in self.train_seeds
-                         for x in _lengths(self.evals[variant, seed].tasks[task])], dtype=np.float64)
-
-    def avg_lengths(self, variant: str) -> np.ndarray:
-        return np.mean([self.task_lengths(variant, t) for t in self.tasks], axis=0)
+        return np.array([x for k in self.runs(variant) for x in _lengths(self.evals[k].tasks[task])],
+                        dtype=np.float64)
 
     def offline_task(self, variant: str, task: str, key: str = "hit_rate") -> float:
         """``key`` of the offline metric on ``task``, averaged over the train seeds."""
-        return float(np.mean([self.offline[variant, s].tasks[task][key] for s in self.train_seeds]))
+        return float(np.mean([self.offline[k].tasks[task][key] for k in self.runs(variant)]))
+
+    def has_offline(self, variant: str) -> bool:
+        return variant in self.seeds and all(k in self.offline for k in self.runs(variant))
 
     def has_eval(self, variant: str) -> bool:
-        return all((variant, s) in self.evals for s in self.train_seeds)
+        return variant in self.seeds and all(k in self.evals for k in self.runs(variant))
 
 
 def _lengths(t: TaskResult) -> tuple[float, ...]:
@@ -227,42 +249,45 @@ def load_train(run_dir: Path) -> TrainResult:
         curves=load_curves(run_dir / "live" / "plots" / "metrics" / "train"))
 
 
-def load_results(root: str | Path, profile: str, tasks: Sequence[str], variants: Sequence[str],
-                 train_seeds: Sequence[int], saliency_variants: Sequence[str] = (),
-                 saliency_tasks: Sequence[str] = ()) -> Results:
-    """Everything under ``root/runs`` for these variants, seeds and tasks; missing runs are errors."""
-    runs = Path(root) / "runs"
+def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Sequence[tuple[str, int]],
+                 saliency_variants: Sequence[str] = (), saliency_tasks: Sequence[str] = ()) -> Results:
+    """Everything under ``root/runs`` for these (variant, train seed) runs and tasks; missing runs
+    are errors."""
+    root_runs = Path(root) / "runs"
+    seeds: dict[str, tuple[int, ...]] = {}
+    for v, s in runs:
+        seeds[v] = tuple(sorted({*seeds.get(v, ()), s}))
     train, evals, timing, rollouts = {}, {}, {}, {}
-    for v in variants:
-        for s in train_seeds:
-            name = f"{v}-{s}"
-            train[v, s] = load_train(runs / "train" / name)
-            t = _read_json(runs / "timing" / f"{name}.json")
-            # None: the run resumed from its final checkpoint, so it timed no steps.
-            secs = _get(t, "s_per_1k_steps", runs / "timing" / f"{name}.json", (int, float, type(None)))
-            timing[v, s] = None if secs is None else float(secs)
-            ev = runs / "eval" / name
-            evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv")
+    for v, s in runs:
+        name = f"{v}-{s}"
+        train[v, s] = load_train(root_runs / "train" / name)
+        t = _read_json(root_runs / "timing" / f"{name}.json")
+        # None: the run resumed from its final checkpoint, so it timed no steps.
+        secs = _get(t, "s_per_1k_steps", root_runs / "timing" / f"{name}.json", (int, float, type(None)))
+        timing[v, s] = None if secs is None else float(secs)
+        ev = root_runs / "eval" / name
+        evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv")
+    for v in seeds:
         for task in tasks:
             for kind in ("success", "failure"):
-                p = runs / "eval" / f"{v}-{train_seeds[0]}" / "rollouts" / f"{task}_{kind}"
+                p = root_runs / "eval" / f"{v}-{seeds[v][0]}" / "rollouts" / f"{task}_{kind}"
                 if (p / "frames.npy").is_file():
                     rollouts[v, task, kind] = p
-    offline_files = {(v, s): runs / "offline" / f"{v}-{s}" / "metrics.json" for v in variants for s in train_seeds}
+    offline_files = {(v, s): root_runs / "offline" / f"{v}-{s}" / "metrics.json" for v, s in runs}
     present = [k for k, p in offline_files.items() if p.is_file()]
     if present and len(present) < len(offline_files):
         missing = next(p for p in offline_files.values() if not p.is_file())
         raise ResultsError(f"{missing}: missing (other runs have an offline metric; every run needs one)")
     offline = {k: load_offline(offline_files[k], tasks) for k in present}
     # The oracle runs on demo seeds, not eval seeds: no per-eval-seed lengths.
-    oracle = load_eval(runs / "oracle" / "metrics.json", tasks)
+    oracle = load_eval(root_runs / "oracle" / "metrics.json", tasks)
     saliency = {}
     for v in saliency_variants:
         for task in saliency_tasks:
-            p = runs / "saliency" / v / f"{task}.npz"
+            p = root_runs / "saliency" / v / f"{task}.npz"
             if not p.is_file():
                 raise ResultsError(f"{p}: missing")
             saliency[v, task] = p
-    return Results(profile=profile, tasks=tuple(tasks), variants=tuple(variants), train_seeds=tuple(train_seeds),
-                   train=train, evals=evals, oracle=oracle, timing=timing, rollouts=rollouts, saliency=saliency,
+    return Results(profile=profile, tasks=tuple(tasks), variants=tuple(seeds), seeds=seeds, train=train,
+                   evals=evals, oracle=oracle, timing=timing, rollouts=rollouts, saliency=saliency,
                    offline=offline)
