@@ -267,6 +267,25 @@ def test_psi_on_the_fly_and_cached(folders):
         plain.precompute_psi()
 
 
+def test_backbone_features_cached(folders):
+    """precompute_features stores the frozen backbone's output per sample; batches carry it, and
+    the scene augmentation (which moves points, never pixels) leaves it as it is."""
+    torch.manual_seed(0)
+    net = torch.nn.Conv2d(3, 4, 2, stride=2)  # any (B, 3, H, W) -> (B, C, h, w) module
+    ds = KeyposeDataset(folders[0], list(TASKS), folders[1])
+    assert "backbone_features" not in ds.get_batch([0]) and ds.describe()["backbone_features"] == "on the fly"
+    cache = ds.precompute_features(net, batch_size=3)
+    assert cache.shape == (7, 4, HW // 2, HW // 2) and not cache.requires_grad and ds.features_cached
+    assert torch.equal(ds.precompute_features(net, batch_size=3), cache)  # deterministic
+    batch = ds.get_batch([1, 6])
+    with torch.no_grad():
+        assert torch.allclose(batch["backbone_features"], net(batch["rgb"]), atol=1e-6)
+    moved = ds.augmentation(0.05, 20.0)(batch, make_generator(3, 0, "augment"))
+    assert torch.equal(moved["backbone_features"], batch["backbone_features"])
+    assert not torch.equal(moved["points"], batch["points"])
+    assert ds.describe()["backbone_features"] == "cached"
+
+
 def test_image_size_downsamples_consistently(ds, folders):
     small = KeyposeDataset(folders[0], list(TASKS), folders[1], image_size=4)
     b, full = small.get_batch([0, 6]), ds.get_batch([0, 6])

@@ -114,6 +114,13 @@ def test_variant(name: str, tiny_cfg, tiny_backbone, tiny_batch):
         assert all(p.grad is None for p in backbone.parameters())
         assert not backbone.net.training  # frozen: stays in eval mode
 
+    # cached backbone features (what the training dataset supplies) give the same loss
+    if backbone is not None:
+        with torch.no_grad():
+            cached = {**tiny_batch, "backbone_features": backbone(tiny_batch["rgb"])}
+            assert torch.allclose(seeded_loss(policy, cached)["total"], seeded_loss(policy, tiny_batch)["total"],
+                                  rtol=1e-5, atol=1e-6)
+
     # the representation is differentiable with respect to the image (saliency maps)
     rgb = tiny_batch["rgb"].clone().requires_grad_(True)
     rep = policy.representation({**tiny_batch, "rgb": rgb})

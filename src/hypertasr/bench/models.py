@@ -184,13 +184,15 @@ def real_data_missing(params, keyposes_root: Path | None = None, language_dir: P
     return None
 
 
-def batch_source(params, mcfg, batch_size: int, seed: int) -> tuple[str, Callable[[int], dict]]:
+def batch_source(params, mcfg, batch_size: int, seed: int,
+                 backbone: torch.nn.Module | None = None) -> tuple[str, Callable[[int], dict]]:
     """(description, ``batch(step)``): what the loop feeds ``update_step`` at ``step``, i.e. the
-    collated samples of ``BatchOrder`` (or the synthetic batch) after the translation augmentation."""
+    collated samples of ``BatchOrder`` (or the synthetic batch) after the scene augmentation; given
+    the frozen ``backbone``, with its features precomputed, as the train stage does."""
     why = real_data_missing(params)
     if why is None:
         progress = load_progress_encoder(ENCODERS_ROOT / "progress_encoder" / "model")
-        ds = build_dataset(params, progress, KEYPOSES_ROOT, LANGUAGE_DIR)
+        ds = build_dataset(params, progress, KEYPOSES_ROOT, LANGUAGE_DIR, backbone=backbone)
         order = BatchOrder(len(ds), batch_size, seed)
         desc = f"keyposes ({len(ds)} samples of {len(params.tasks)} tasks, KeyposeDataset)"
 
@@ -198,6 +200,9 @@ def batch_source(params, mcfg, batch_size: int, seed: int) -> tuple[str, Callabl
             return collate(ds, order.indices(step))
     else:
         fixed = synthetic_batch(mcfg, batch_size, params.language.max_length, len(params.tasks), seed)
+        if backbone is not None:
+            with torch.no_grad():
+                fixed["backbone_features"] = backbone(fixed["rgb"])
         desc = f"synthetic, contract keys/shapes ({why})"
 
         def fetch(step: int) -> dict:
@@ -234,9 +239,10 @@ def _worker(conn, variant: str, params_path: str, overrides: list[str], threads:
         mcfg = params.model_config()
         with seeded(params.seed, "bench-backbone"):
             backbone = ResNetBackbone(params.backbone).freeze()  # what load_encoder hands the train stage
-        source, batch = batch_source(params, mcfg, cfg.batch_size, seed)
+        spec = get_variant(variant)
+        source, batch = batch_source(params, mcfg, cfg.batch_size, seed, backbone if spec.uses_backbone else None)
         torch.manual_seed(seed)
-        policy = build_policy(get_variant(variant), mcfg, backbone=backbone)
+        policy = build_policy(spec, mcfg, backbone=backbone)
         optimizer = build_optimizer([p for p in policy.parameters() if p.requires_grad], cfg)
         scheduler = build_scheduler(optimizer, cfg)
         policy.train()

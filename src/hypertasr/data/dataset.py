@@ -57,7 +57,8 @@ BATCH_KEYS = (
     "lang_tokens", "lang_mask", "lang_emb", "target_pos", "target_quat", "target_open",
     "target_ignore_collision", "task_index", "progress",
 )
-"""Every key of a batch except ``psi`` (present only with a progress encoder)."""
+"""Every key of a batch except ``psi`` (present only with a progress encoder) and
+``backbone_features`` (only after :meth:`KeyposeDataset.precompute_features`)."""
 
 
 class KeyposeDataset:
@@ -142,6 +143,7 @@ class KeyposeDataset:
         self._progress = torch.from_numpy(cat["keypose_index"].astype(np.int64))
         self._lang_row = torch.from_numpy(np.concatenate(lang_rows))
         self._psi: Tensor | None = None
+        self._features: Tensor | None = None
 
     # ------------------------------------------------------------------ loading helpers
     def _instruction_rows(self, task: str, meta: dict, episodes: np.ndarray) -> np.ndarray:
@@ -205,6 +207,8 @@ class KeyposeDataset:
             batch["psi"] = self._psi[ti]
         elif self.progress_encoder is not None:
             batch["psi"] = self._encode(batch["rgb"])
+        if self._features is not None:
+            batch["backbone_features"] = self._features[ti]
         return batch
 
     def __getitem__(self, i: int) -> dict[str, Tensor]:
@@ -251,6 +255,28 @@ class KeyposeDataset:
         self._psi = torch.cat(chunks).contiguous()
         return self._psi
 
+    @torch.no_grad()
+    def precompute_features(self, backbone: nn.Module, batch_size: int = 64) -> Tensor:
+        """Run the frozen 2D ``backbone`` ((B, 3, H, W) -> (B, C, h, w)) over every sample once;
+        later batches carry its output as ``backbone_features`` (N, C, h, w), which policies use
+        instead of running the backbone again.  The scene augmentation moves points, extrinsics,
+        poses and targets but never the image, so the features stay valid under it.  Chunks of
+        ``batch_size`` in index order, as :meth:`precompute_psi`."""
+        if batch_size <= 0:
+            raise ValueError(f"batch_size must be positive, got {batch_size}")
+        param = next(iter(backbone.parameters()), None)
+        chunks = []
+        for start in range(0, len(self), batch_size):
+            ids = np.arange(start, min(start + batch_size, len(self)))
+            rgb = _float_rgb(self._gather("rgb", ids))
+            chunks.append(backbone(rgb if param is None else rgb.to(param.device)).detach().float().cpu())
+        self._features = torch.cat(chunks).contiguous()
+        return self._features
+
+    @property
+    def features_cached(self) -> bool:
+        return self._features is not None
+
     def _gather(self, field: str, idx: np.ndarray) -> np.ndarray:
         """Image field ``field`` of samples ``idx`` (B,), read at the output resolution."""
         task_of = np.searchsorted(self._offsets, idx, side="right") - 1
@@ -295,6 +321,7 @@ class KeyposeDataset:
             "stored_image_size": list(self._stored_hw), "scene_bounds": list(self.scene_bounds),
             "lang_max_length": int(self.table.tokens.shape[1]),
             "psi": None if self.progress_encoder is None else ("cached" if self.psi_cached else "on the fly"),
+            "backbone_features": "cached" if self.features_cached else "on the fly",
         }
 
 
@@ -390,12 +417,14 @@ def _rescale_intrinsics(k: Tensor, stride: tuple[int, int], pick: tuple[int, int
 
 # --------------------------------------------------------------------------- augmentation
 def build_dataset(params: Params, progress_encoder: nn.Module | None, keyposes_root: str | Path = "data/keyposes",
-                  language_dir: str | Path = "data/language") -> KeyposeDataset:
+                  language_dir: str | Path = "data/language", backbone: nn.Module | None = None) -> KeyposeDataset:
     """The training dataset of ``params``: every task's keypose samples with psi precomputed by the
-    frozen ``progress_encoder``."""
+    frozen ``progress_encoder``, and, given the frozen 2D ``backbone``, its features too."""
     ds = KeyposeDataset(keyposes_root, params.tasks, language_dir, progress_encoder=progress_encoder,
                         scene_bounds=params.scene_bounds)
     ds.precompute_psi()
+    if backbone is not None:
+        ds.precompute_features(backbone)
     return ds
 
 

@@ -51,7 +51,7 @@ def build_policy(spec: VariantSpec, cfg: ModelConfig, backbone: nn.Module | None
     variants ignore it.  ``cfg`` is validated first (a ParamsError names the ``model`` key).
     """
     cfg.validate("model")
-    needs_backbone = spec.paradigm == "pointcloud" or spec.distillation
+    needs_backbone = spec.uses_backbone
     if needs_backbone and backbone is None:
         raise ValueError(f"variant '{spec.name}' needs a 2D backbone")
     frozen = FrozenBackbone(backbone) if needs_backbone and backbone is not None else None

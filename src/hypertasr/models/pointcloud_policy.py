@@ -119,7 +119,7 @@ class PointCloudPolicy(Policy):
     # -- encoding ----------------------------------------------------------------
     def representation(self, batch: dict[str, Tensor]) -> Tensor:
         """z*_t (B, C, h, w): backbone features after task awareness."""
-        return self.awareness(self.backbone(batch["rgb"]), batch)
+        return self.awareness(self.backbone.features(batch), batch)
 
     def _context(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         feat = self.representation(batch)

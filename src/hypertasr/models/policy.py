@@ -69,6 +69,13 @@ class FrozenBackbone(nn.Module):
     def forward(self, rgb: Tensor) -> Tensor:
         return self.net(rgb)
 
+    def features(self, batch: dict[str, Tensor]) -> Tensor:
+        """The batch's precomputed ``backbone_features`` when it has them (the training dataset
+        caches them: the weights are frozen and augmentation leaves the image alone), else the
+        backbone run on ``rgb`` (evaluation, and saliency, which needs gradients to the image)."""
+        cached = batch.get("backbone_features")
+        return self.net(batch["rgb"]) if cached is None else cached
+
 
 PROPRIO_DIM = 10
 

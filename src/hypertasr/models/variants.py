@@ -33,6 +33,12 @@ class VariantSpec:
     paper_row: str = ""
     """Row label of the paper's tables this variant reproduces."""
 
+    @property
+    def uses_backbone(self) -> bool:
+        """Whether the policy reads the frozen 2D backbone's features: the point-cloud paradigm's
+        scene tokens, the voxel paradigm's distillation targets."""
+        return self.paradigm == "pointcloud" or self.distillation
+
     def __post_init__(self) -> None:
         def fail(msg: str) -> None:
             raise ValueError(f"variant '{self.name}': {msg}")

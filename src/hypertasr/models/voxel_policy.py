@@ -206,7 +206,7 @@ class VoxelPolicy(Policy):
                  + cfg.collision_weight * losses["collision"])
         if self.renderer is not None and self.backbone is not None:
             with torch.no_grad():  # targets only
-                target = self.backbone(batch["rgb"])
+                target = self.backbone.features(batch)
             render = self.renderer(zs, batch, target)
             losses.update(render)
             total = total + cfg.distill_weight * (render["render_rgb"] + render["render_feat"])

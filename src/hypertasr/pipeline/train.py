@@ -37,7 +37,9 @@ def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timi
     cfg = params.train_config(variant)
     torch.set_num_threads(cfg.num_threads)
     backbone, progress = load_frozen_encoders(encoders_root)
-    dataset = build_dataset(params, progress, keyposes_root, language_dir)
+    # The frozen 2D backbone's features are computed once per sample when the variant reads them.
+    dataset = build_dataset(params, progress, keyposes_root, language_dir,
+                            backbone=backbone if spec.uses_backbone else None)
     log.info("train %s seed %d: %s", variant, seed, dataset.describe())
     torch.manual_seed(seed)
     policy = build_policy(spec, params.model_config(), backbone=backbone)
