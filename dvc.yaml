@@ -34,6 +34,7 @@ stages:
         - demos
       outs:
         - data/demos/${item}
+        - runs/timing/stages/demos@${item}.json
   keyposes:
     foreach: ${tasks}
     do:
@@ -66,6 +67,7 @@ stages:
         - keyposes
       outs:
         - data/keyposes/${item}
+        - runs/timing/stages/keyposes@${item}.json
   val_demos:
     foreach: ${tasks}
     do:
@@ -90,6 +92,7 @@ stages:
         - val
       outs:
         - data/val/demos/${item}
+        - runs/timing/stages/val_demos@${item}.json
   val_keyposes:
     foreach: ${tasks}
     do:
@@ -122,6 +125,7 @@ stages:
         - keyposes
       outs:
         - data/val/keyposes/${item}
+        - runs/timing/stages/val_keyposes@${item}.json
   dataset:
     cmd: ${pins} python stages/dataset.py
     deps:
@@ -152,6 +156,7 @@ stages:
           cache: false
       - reports/tables/dataset.tex:
           cache: false
+      - runs/timing/stages/dataset.json
   language:
     cmd: ${pins} HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1 python stages/language.py
     deps:
@@ -175,6 +180,7 @@ stages:
       - language
     outs:
       - data/language
+      - runs/timing/stages/language.json
   progress_encoder:
     cmd: ${pins} python stages/progress_encoder.py
     deps:
@@ -211,6 +217,7 @@ stages:
       - progress_encoder
     outs:
       - data/encoders/progress_encoder
+      - runs/timing/stages/progress_encoder.json
   backbone:
     cmd: ${pins} python stages/backbone.py
     deps:
@@ -247,6 +254,7 @@ stages:
       - backbone
     outs:
       - data/encoders/backbone
+      - runs/timing/stages/backbone.json
   train:
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
     do:
@@ -299,6 +307,7 @@ stages:
       outs:
         - runs/train/${key}
         - runs/timing/${key}.json
+        - runs/timing/stages/train@${key}.json
   oracle:
     # The executor's own score: every demo's ground-truth keyposes replayed on its seed
     # (keypose budget max(eval.max_keyposes, the demo's keyposes)); >= 95% per task.
@@ -342,6 +351,7 @@ stages:
     outs:
       - runs/oracle
       - runs/timing/oracle.csv
+      - runs/timing/stages/oracle.json
   eval:
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
     do:
@@ -402,6 +412,7 @@ stages:
         # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
         - runs/eval/${key}
         - runs/timing/eval/${key}.csv
+        - runs/timing/stages/eval@${key}.json
   offline:
     # The offline keypose metric on the held-out validation demos: no simulator, seconds per run.
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
@@ -460,6 +471,7 @@ stages:
       outs:
         - runs/offline/${key}/samples.csv
         - runs/offline/${key}/config.json
+        - runs/timing/stages/offline@${key}.json
       metrics:  # `dvc metrics show` lists every run's offline hit rates
         - runs/offline/${key}/metrics.json:
             cache: true
@@ -521,6 +533,7 @@ stages:
         - report.saliency_seed
       outs:
         - runs/saliency/${item}
+        - runs/timing/stages/saliency@${item}.json
   report:
     # Reads every run of train_runs (train metrics and curves, runs/timing/<run>.json,
     # runs/eval/<run>/), the oracle, the attention maps and the dataset table.

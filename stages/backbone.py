@@ -14,10 +14,11 @@ def main() -> None:
     p.add_argument("--out", default="data/encoders/backbone", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.backbone import run_backbone
+    with stage.timed("backbone"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.backbone import run_backbone
 
-    run_backbone(params, args.keyposes, args.out)
+        run_backbone(params, args.keyposes, args.out)
 
 
 if __name__ == "__main__":

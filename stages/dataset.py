@@ -13,10 +13,11 @@ def main() -> None:
     p.add_argument("--out", default="reports/tables", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.dataset import run_dataset
+    with stage.timed("dataset"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.dataset import run_dataset
 
-    run_dataset(params, args.keyposes, args.out)
+        run_dataset(params, args.keyposes, args.out)
 
 
 if __name__ == "__main__":

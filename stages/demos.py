@@ -16,11 +16,12 @@ def main() -> None:
     p.add_argument("--out", default=None, help="output folder (default: data/demos/<task>, or data/val/demos/<task>)")
     args = p.parse_args()
     params = stage.load(args, task=args.task)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.demos import run_demos
+    with stage.timed(f"{'val_' if args.split == 'val' else ''}demos@{args.task}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.demos import run_demos
 
-    root = "data/demos" if args.split == "train" else "data/val/demos"
-    run_demos(params, args.task, args.out or f"{root}/{args.task}", args.split)
+        root = "data/demos" if args.split == "train" else "data/val/demos"
+        run_demos(params, args.task, args.out or f"{root}/{args.task}", args.split)
 
 
 if __name__ == "__main__":

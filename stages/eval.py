@@ -17,11 +17,12 @@ from hypertasr import stage
 
 def main() -> None:
     args, params, name = stage.load_run(__doc__)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.eval import run_eval
+    with stage.timed(f"eval@{name}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.eval import run_eval
 
-    run_eval(params, args.variant, args.seed, f"runs/train/{name}", f"runs/eval/{name}",
-             f"runs/timing/eval/{name}.csv")
+        run_eval(params, args.variant, args.seed, f"runs/train/{name}", f"runs/eval/{name}",
+                 f"runs/timing/eval/{name}.csv")
 
 
 if __name__ == "__main__":

@@ -18,12 +18,13 @@ def main() -> None:
                    help="output folder (default: data/keyposes/<task>, or data/val/keyposes/<task>)")
     args = p.parse_args()
     params = stage.load(args, task=args.task)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.keyposes import run_keyposes
+    with stage.timed(f"{'val_' if args.split == 'val' else ''}keyposes@{args.task}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.keyposes import run_keyposes
 
-    root = "data" if args.split == "train" else "data/val"
-    run_keyposes(params, args.task, args.demos or f"{root}/demos/{args.task}",
-                 args.out or f"{root}/keyposes/{args.task}")
+        root = "data" if args.split == "train" else "data/val"
+        run_keyposes(params, args.task, args.demos or f"{root}/demos/{args.task}",
+                     args.out or f"{root}/keyposes/{args.task}")
 
 
 if __name__ == "__main__":

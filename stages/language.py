@@ -13,10 +13,11 @@ def main() -> None:
     p.add_argument("--out", default="data/language", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.language import run_language
+    with stage.timed("language"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.language import run_language
 
-    run_language(params, args.out)
+        run_language(params, args.out)
 
 
 if __name__ == "__main__":

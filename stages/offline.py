@@ -13,10 +13,11 @@ from hypertasr import stage
 
 def main() -> None:
     args, params, name = stage.load_run(__doc__)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.offline import run_offline
+    with stage.timed(f"offline@{name}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.offline import run_offline
 
-    run_offline(params, args.variant, args.seed, f"runs/train/{name}", f"runs/offline/{name}")
+        run_offline(params, args.variant, args.seed, f"runs/train/{name}", f"runs/offline/{name}")
 
 
 if __name__ == "__main__":

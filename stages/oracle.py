@@ -15,10 +15,11 @@ from hypertasr import stage
 def main() -> None:
     args = stage.parser(__doc__).parse_args()
     params = stage.load(args)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.oracle import run_oracle
+    with stage.timed("oracle"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.oracle import run_oracle
 
-    run_oracle(params, "runs/oracle", "runs/timing/oracle.csv")
+        run_oracle(params, "runs/oracle", "runs/timing/oracle.csv")
 
 
 if __name__ == "__main__":

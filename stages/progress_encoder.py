@@ -14,10 +14,11 @@ def main() -> None:
     p.add_argument("--out", default="data/encoders/progress_encoder", help="output folder")
     args = p.parse_args()
     params = stage.load(args)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.progress_encoder import run_progress_encoder
+    with stage.timed("progress_encoder"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.progress_encoder import run_progress_encoder
 
-    run_progress_encoder(params, args.keyposes, args.out)
+        run_progress_encoder(params, args.keyposes, args.out)
 
 
 if __name__ == "__main__":

@@ -17,10 +17,11 @@ def main() -> None:
     params = stage.load(args)
     if args.variant not in params.report.saliency_variants:
         raise ParamsError(f"params key 'report.saliency_variants': variant '{args.variant}' is not listed")
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.saliency import run_saliency
+    with stage.timed(f"saliency@{args.variant}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.saliency import run_saliency
 
-    run_saliency(params, args.variant, f"runs/saliency/{args.variant}")
+        run_saliency(params, args.variant, f"runs/saliency/{args.variant}")
 
 
 if __name__ == "__main__":

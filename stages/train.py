@@ -13,10 +13,11 @@ from hypertasr import stage
 
 def main() -> None:
     args, params, name = stage.load_run(__doc__)
-    # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
-    from hypertasr.pipeline.train import run_train
+    with stage.timed(f"train@{name}"):
+        # Imported once params are checked: bad input exits 2 before torch or the simulator loads.
+        from hypertasr.pipeline.train import run_train
 
-    run_train(params, args.variant, args.seed, f"runs/train/{name}", f"runs/timing/{name}.json")
+        run_train(params, args.variant, args.seed, f"runs/train/{name}", f"runs/timing/{name}.json")
 
 
 if __name__ == "__main__":

@@ -10,9 +10,13 @@ and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import os
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 from hypertasr.config import Params, ParamsError, check, load_params
 from hypertasr.errors import InputError
@@ -65,6 +69,26 @@ def load(args: argparse.Namespace, task: str | None = None, run: str | None = No
         raise ParamsError(f"params key 'train_runs.runs': run '{run}' is not listed "
                           f"({', '.join(params.train_runs.runs)})")
     return params
+
+
+STAGE_TIMING_ROOT = Path("runs/timing/stages")
+"""Where every stage but the report writes its wall and CPU seconds (``<stage name>.json``)."""
+
+
+@contextlib.contextmanager
+def timed(name: str, root: str | Path = STAGE_TIMING_ROOT) -> Iterator[None]:
+    """Time the stage's work; when it succeeds, write ``<root>/<name>.json``: wall seconds and CPU
+    seconds (this process and its finished children, such as the eval workers).  Machine-dependent
+    by nature, so the golden hash check skips ``runs/timing/``; the report's stage-time table reads
+    them."""
+    t0, c0 = time.perf_counter(), os.times()
+    yield
+    t1, c1 = time.perf_counter(), os.times()
+    # Here, not at the top: hypertasr.io loads torch, and bad input must exit before torch loads.
+    from hypertasr.io.jsonfile import write_json
+
+    cpu = sum(getattr(c1, k) - getattr(c0, k) for k in ("user", "system", "children_user", "children_system"))
+    write_json(Path(root) / f"{name}.json", {"stage": name, "wall_s": round(t1 - t0, 3), "cpu_s": round(cpu, 3)})
 
 
 def run(main: Callable[[], None]) -> None:

@@ -107,6 +107,11 @@ def _write_offline(folder: Path, variant: str, rates: dict[str, list[float]], se
     _json(folder / "metrics.json", {"variant": variant, "train_seed": seed, "profile": "fixture", "tasks": tasks})
 
 
+def _stage_time(runs: Path, stage: str, wall: float, cpu: float) -> None:
+    """runs/timing/stages/<stage>.json, as hypertasr.stage.timed writes it."""
+    _json(runs / "timing" / "stages" / f"{stage}.json", {"stage": stage, "wall_s": wall, "cpu_s": cpu})
+
+
 def _json(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
@@ -150,8 +155,14 @@ def main() -> None:
             secs = SECONDS[v] + 2.0 * seed
             _json(runs / "timing" / f"{name}.json", {"s_per_1k_steps": secs, "wall_s": secs / 25})
             _write_eval(runs / "eval" / name, v, rates, seed)
+            _stage_time(runs, f"train@{name}", secs * 0.04, secs * 0.07)
+            _stage_time(runs, f"eval@{name}", 30.0 + seed, 50.0 + seed)
             _write_offline(runs / "offline" / name, v, rates, seed)
     _write_eval(runs / "oracle", "oracle", ORACLE, None)
+    for t in TASKS:
+        _stage_time(runs, f"demos@{t}", 12.5, 11.0)
+        _stage_time(runs, f"keyposes@{t}", 6.0, 5.5)
+    _stage_time(runs, "oracle", 20.0, 35.0)
     # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
     # (the eval stage's layout: rollouts/<task>_<kind>/frames.npy)
     roll = runs / "eval" / "3dda_hypertasr-0" / "rollouts"

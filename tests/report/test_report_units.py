@@ -122,3 +122,19 @@ def test_run_without_timed_steps_shows_a_dash(tmp_path):
     rows = {row[0]: row for row in table.rows()}
     assert rows[VARIANTS[0]][4] == "–"
     assert rows[VARIANTS[1]][4] != "–"
+
+
+def test_stage_times_sum_per_kind_and_group():
+    from make_fixture import RUNS, SECONDS
+
+    from hypertasr.report.builders import table_stage_times
+
+    r = fixture_results()
+    assert r.stage_times["demos@pick_cube"] == (12.5, 11.0)
+    rows = {row[0]: row for row in table_stage_times(r).rows()}
+    n_runs = sum(map(len, RUNS.values()))
+    assert rows["demos"][1] == "2" and rows["demos"][2].value == pytest.approx(25.0 / 60)
+    train_wall = sum((SECONDS[v] + 2.0 * s) * 0.04 for v in RUNS for s in RUNS[v])
+    assert rows["train"][1] == str(n_runs) and rows["train"][2].value == pytest.approx(train_wall / 60)
+    assert rows["**data**"][2].value == pytest.approx((25.0 + 12.0) / 60) and rows["**data**"][5] == "10"
+    assert rows["**all stages**"][1] == str(4 + 1 + 2 * n_runs)

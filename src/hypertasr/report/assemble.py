@@ -136,6 +136,8 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     for t in (t1, t3, *t_abl, t11, *t_hyp, t_claims, t_power, t_var, t_fail, *t_off):
         written += write_report_table(tabs, t)
     written += write_report_table(tabs / "compute", t8)
+    if r.stage_times:
+        written += write_report_table(tabs / "compute", B.table_stage_times(r))
 
     f_bars = F.success_bars(r, figs / "success_bars.png")
     f_curves = F.training_curves(r, figs / "training_curves.png")
@@ -208,7 +210,9 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
         Section("rollouts", "Rollouts", (), tuple(roll_figs)),
         Section("training", "Training curves", ("Also declared as DVC plots: `dvc plots show`.",),
                 (Figure(f_curves, "Total training loss against step."),)),
-        Section("compute", "Compute cost (Table 8)", (), (_without_timing(t8),)),
+        Section("compute", "Compute cost (Table 8)", (
+            "Measured stage times and the budget they are held to: `tables/compute/stage_times.md` "
+            "(wall clock, machine-dependent, so outside this page).",), (_without_timing(t8),)),
         Section("hyper", "Hyperparameters (Tables 6, 7)", ("Rendered from the params this report was built "
                                                            "with.",), tuple(t_hyp)),
         Section("dataset", "Dataset (Table 4)", ("Written by the `dataset` stage: `reports/tables/dataset.md`.",),

@@ -185,6 +185,46 @@ def table8(r: Results) -> Table:
         "the frozen backbone.")
 
 
+STAGE_GROUPS = (
+    ("data", ("demos", "keyposes", "val_demos", "val_keyposes", "dataset", "language"), 10),
+    ("training", ("progress_encoder", "backbone", "train"), 180),
+    ("evaluation", ("oracle", "eval", "offline", "saliency"), 90),
+)
+"""Budget groups of the stage-time table: (group, stage kinds, minutes the default profile may take
+on the 2-core machine); the whole DAG's budget is their sum, 280 of the issue's 5 h."""
+TOTAL_BUDGET_MIN = 300
+
+
+def table_stage_times(r: Results) -> Table:
+    """Measured stage times (runs/timing/stages/) per stage kind and budget group, against the
+    default profile's budgets.  Wall clock of one stage after another: machine-dependent bytes."""
+    kinds: dict[str, list[tuple[float, float]]] = {}
+    for name, t in r.stage_times.items():
+        kinds.setdefault(name.split("@")[0], []).append(t)
+    groups, total = [], [0.0, 0.0, 0]
+    for group, members, budget in STAGE_GROUPS:
+        rows, wall, cpu, n = [], 0.0, 0.0, 0
+        for k in members:
+            if k not in kinds:
+                continue
+            w, c = sum(x[0] for x in kinds[k]), sum(x[1] for x in kinds[k])
+            rows.append((k, str(len(kinds[k])), Cell(w / 60), Cell(c / 60), Cell(max(x[0] for x in kinds[k]) / 60), "–"))
+            wall, cpu, n = wall + w, cpu + c, n + len(kinds[k])
+        if rows:
+            rows.append((f"**{group}**", str(n), Cell(wall / 60), Cell(cpu / 60), "–", f"{budget}"))
+            groups.append((group, tuple(rows)))
+            total = [total[0] + wall, total[1] + cpu, total[2] + n]
+    groups.append(("", (("**all stages**", str(total[2]), Cell(total[0] / 60), Cell(total[1] / 60), "–",
+                          f"{TOTAL_BUDGET_MIN}"),)))
+    return Table("stage_times", "Measured stage times (minutes)",
+                 ("Stage", "Stages run", "Wall (sum)", "CPU (sum)", "Longest stage", "Budget (default profile)"),
+                 tuple(groups), label="tab:ours_stage_times",
+                 note="Wall and CPU seconds each stage recorded (runs/timing/stages/; CPU includes finished "
+                 "child processes such as eval workers), summed as if the stages ran one after another; a stage "
+                 "restored from the run-cache shows the time of the run that made it. The report stage itself is "
+                 "not timed. Budgets: the default profile on a 2-core machine. Machine-dependent.")
+
+
 def table_hyper(hyper: Mapping[str, Mapping[str, str]], paradigm: str) -> Table:
     """Tables 6 (voxel) and 7 (pointcloud): the params actually used beside the paper's."""
     num, paper_table = ("6", "table6") if paradigm == "voxel" else ("7", "table7")

@@ -10,7 +10,8 @@ Inputs (paths relative to the repository root):
 - ``runs/oracle/metrics.json``;
 - ``runs/offline/<variant>-<seed>/metrics.json`` (the offline keypose metric; optional, but
   then for every run);
-- ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`).
+- ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`);
+- ``runs/timing/stages/<stage>.json`` (every stage's wall and CPU seconds; optional).
 
 A missing or malformed file raises :class:`ResultsError` naming the file and the key.
 """
@@ -97,6 +98,9 @@ class Results:
     """(variant, task) -> npz of attention maps."""
     offline: dict[tuple[str, int], OfflineResult] = field(default_factory=dict)
     """(variant, train seed) -> the offline keypose metric; empty when no run has one."""
+    stage_times: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Stage name -> (wall, CPU) seconds from runs/timing/stages/ (machine-dependent; empty when
+    none was recorded)."""
 
     # ------------------------------------------------------------- aggregation
     def runs(self, variant: str) -> list[tuple[str, int]]:
@@ -249,6 +253,16 @@ def load_train(run_dir: Path) -> TrainResult:
         curves=load_curves(run_dir / "live" / "plots" / "metrics" / "train"))
 
 
+def load_stage_times(folder: Path) -> dict[str, tuple[float, float]]:
+    """``<stage>.json`` files of :func:`hypertasr.stage.timed` -> {stage: (wall_s, cpu_s)}."""
+    out = {}
+    for path in sorted(Path(folder).glob("*.json")):
+        data = _read_json(path)
+        out[str(_get(data, "stage", path, str))] = (float(_get(data, "wall_s", path, (int, float))),
+                                                   float(_get(data, "cpu_s", path, (int, float))))
+    return out
+
+
 def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Sequence[tuple[str, int]],
                  saliency_variants: Sequence[str] = (), saliency_tasks: Sequence[str] = ()) -> Results:
     """Everything under ``root/runs`` for these (variant, train seed) runs and tasks; missing runs
@@ -290,4 +304,4 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
             saliency[v, task] = p
     return Results(profile=profile, tasks=tuple(tasks), variants=tuple(seeds), seeds=seeds, train=train,
                    evals=evals, oracle=oracle, timing=timing, rollouts=rollouts, saliency=saliency,
-                   offline=offline)
+                   offline=offline, stage_times=load_stage_times(root_runs / "timing" / "stages"))

@@ -1,0 +1,22 @@
+"""stage.timed: every stage's wall and CPU seconds, written only when the stage succeeds."""
+
+import json
+
+import pytest
+
+from hypertasr import stage
+
+
+def test_timed_writes_wall_and_cpu(tmp_path):
+    with stage.timed("train@gnfactor-0", root=tmp_path):
+        sum(i * i for i in range(200_000))  # some CPU work
+    data = json.loads((tmp_path / "train@gnfactor-0.json").read_text())
+    assert data["stage"] == "train@gnfactor-0"
+    assert data["wall_s"] > 0 and data["cpu_s"] > 0
+    assert set(data) == {"stage", "wall_s", "cpu_s"}  # no host name, path or timestamp
+
+
+def test_failed_stage_writes_no_time(tmp_path):
+    with pytest.raises(RuntimeError), stage.timed("eval@3dda-0", root=tmp_path):
+        raise RuntimeError("episode crashed the stage")
+    assert not (tmp_path / "eval@3dda-0.json").exists()
