@@ -36,6 +36,11 @@ train:
   log_every: 2
   num_threads: 1
 variants:               # the default profile's per-variant step counts, back to the toy's
+  gnfactor: {steps: 4}
+  gnfactor_hypertasr: {steps: 4}
+  gnfactor_hypertasr_distill: {steps: 4}
+  gnfactor_hypertasr_tau: {steps: 4}
+  gnfactor_hypertasr_theta_omega: {steps: 4}
   3dda: {steps: 4}
   3dda_transformer: {steps: 4}
   3dda_hypertasr: {steps: 4}

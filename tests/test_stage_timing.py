@@ -8,9 +8,10 @@ from hypertasr import stage
 
 
 def test_timed_writes_wall_and_cpu(tmp_path):
-    with stage.timed("train@gnfactor-0", root=tmp_path):
+    root = tmp_path / "runs" / "timing" / "stages"  # not there yet: DVC removed it before the stage
+    with stage.timed("train@gnfactor-0", root=root):
         sum(i * i for i in range(200_000))  # some CPU work
-    data = json.loads((tmp_path / "train@gnfactor-0.json").read_text())
+    data = json.loads((root / "train@gnfactor-0.json").read_text())
     assert data["stage"] == "train@gnfactor-0"
     assert data["wall_s"] > 0 and data["cpu_s"] > 0
     assert set(data) == {"stage", "wall_s", "cpu_s"}  # no host name, path or timestamp

@@ -88,6 +88,7 @@ def timed(name: str, root: str | Path = STAGE_TIMING_ROOT) -> Iterator[None]:
     from hypertasr.io.jsonfile import write_json
 
     cpu = sum(getattr(c1, k) - getattr(c0, k) for k in ("user", "system", "children_user", "children_system"))
+    Path(root).mkdir(parents=True, exist_ok=True)  # DVC removes a stage's outputs before it runs
     write_json(Path(root) / f"{name}.json", {"stage": name, "wall_s": round(t1 - t0, 3), "cpu_s": round(cpu, 3)})
 
 
