@@ -414,7 +414,7 @@ def format_report(res: dict[str, Any]) -> str:
         + (f", --set {' '.join(res['overrides'])}" if res["overrides"] else "") + ")",
         f"threads={res['threads']} (torch reports {res['torch_threads']}) batch={res['batch_size']} "
         f"image={res['image_size']} voxel_size={res['voxel_size']} train.steps={p.train.steps} "
-        f"seeds={res['seeds']} | {res['warmup']} warm-up + {res['repeats']} timed interleaved rounds, "
+        f"runs={sum(res['runs'].values())} | {res['warmup']} warm-up + {res['repeats']} timed interleaved rounds, "
         f"median | load avg {res['load'][0][0]:.2f} -> {res['load'][1][0]:.2f} | bench wall {res['wall']:.0f} s",
         f"batch: {res['source']}",
         "vs baseline: median over rounds of the per-round ratio (wall / CPU time) to the paradigm's "
