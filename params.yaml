@@ -107,38 +107,43 @@ variants:
   gnfactor:
     optimizer: lamb
     lr: 0.005
+    steps: 3000
   gnfactor_hypertasr:
     optimizer: lamb
     lr: 0.005
+    steps: 3000
   gnfactor_hypertasr_distill:
     optimizer: lamb
     lr: 0.005
+    steps: 3000
   gnfactor_hypertasr_tau:
     optimizer: lamb
     lr: 0.005
+    steps: 3000
   gnfactor_hypertasr_theta_omega:
     optimizer: lamb
     lr: 0.005
+    steps: 3000
   3dda:
     optimizer: adam
     lr: 0.001
-    steps: 4000
+    steps: 3000
   3dda_transformer:
     optimizer: adam
     lr: 0.001
-    steps: 4000
+    steps: 3000
   3dda_hypertasr:
     optimizer: adam
     lr: 0.001
-    steps: 4000
+    steps: 3000
   3dda_hypertasr_tau:
     optimizer: adam
     lr: 0.001
-    steps: 4000
+    steps: 3000
   3dda_hypertasr_theta_omega:
     optimizer: adam
     lr: 0.001
-    steps: 4000
+    steps: 3000
 train_runs:
   runs:
     gnfactor-0:

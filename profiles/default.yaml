@@ -55,7 +55,7 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   hypernet_steps: 8
   hypernet_rank: 8
 train:                  # shared by every variant
-  steps: 1500           # 10 variants fit in 2 h on 2 cores (make bench models)
+  steps: 1500           # every variant sets its own (variants below)
   batch_size: 8
   optimizer: adam
   lr: 0.0001
@@ -69,19 +69,19 @@ train:                  # shared by every variant
                         # weights differ from 1 thread's (summation order), so the toy keeps 1
   sampling: task_balanced  # every task gets the same share of updates, whatever its demos' length
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
-                        # Adam 1e-4), which at 1500 steps left translation unlearned, and 4000 steps
-                        # for the point-cloud paradigm, which at 1500 fit the demos but never succeeded
-                        # in closed loop (README, "Training at the default scale")
-  gnfactor: {optimizer: lamb, lr: 0.005}
-  gnfactor_hypertasr: {optimizer: lamb, lr: 0.005}
-  gnfactor_hypertasr_distill: {optimizer: lamb, lr: 0.005}
-  gnfactor_hypertasr_tau: {optimizer: lamb, lr: 0.005}
-  gnfactor_hypertasr_theta_omega: {optimizer: lamb, lr: 0.005}
-  3dda: {optimizer: adam, lr: 0.001, steps: 4000}
-  3dda_transformer: {optimizer: adam, lr: 0.001, steps: 4000}
-  3dda_hypertasr: {optimizer: adam, lr: 0.001, steps: 4000}
-  3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 4000}
-  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 4000}
+                        # Adam 1e-4), which at 1500 steps left translation unlearned (docs/experiments.md),
+                        # and 3000 steps for both paradigms: the 18 runs of train_runs fill the 3 h budget
+                        # (make bench models); gnfactor's offline hit rate was 12.5% at 1500 steps, 37% at 6000
+  gnfactor: {optimizer: lamb, lr: 0.005, steps: 3000}
+  gnfactor_hypertasr: {optimizer: lamb, lr: 0.005, steps: 3000}
+  gnfactor_hypertasr_distill: {optimizer: lamb, lr: 0.005, steps: 3000}
+  gnfactor_hypertasr_tau: {optimizer: lamb, lr: 0.005, steps: 3000}
+  gnfactor_hypertasr_theta_omega: {optimizer: lamb, lr: 0.005, steps: 3000}
+  3dda: {optimizer: adam, lr: 0.001, steps: 3000}
+  3dda_transformer: {optimizer: adam, lr: 0.001, steps: 3000}
+  3dda_hypertasr: {optimizer: adam, lr: 0.001, steps: 3000}
+  3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 3000}
+  3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
   runs:                 # replication is the run, so claims 1 and 2's four variants get 3 seeds each
     gnfactor-0: {variant: gnfactor, seed: 0}

@@ -24,11 +24,11 @@ train:
   steps: 200000
   batch_size: 1
 variants:               # the paper: GNFactor LAMB 5e-4 for 200k iterations, 3DDA Adam 1e-4 for 600k
-  gnfactor: {lr: 0.0005}
-  gnfactor_hypertasr: {lr: 0.0005}
-  gnfactor_hypertasr_distill: {lr: 0.0005}
-  gnfactor_hypertasr_tau: {lr: 0.0005}
-  gnfactor_hypertasr_theta_omega: {lr: 0.0005}
+  gnfactor: {steps: 200000, lr: 0.0005}
+  gnfactor_hypertasr: {steps: 200000, lr: 0.0005}
+  gnfactor_hypertasr_distill: {steps: 200000, lr: 0.0005}
+  gnfactor_hypertasr_tau: {steps: 200000, lr: 0.0005}
+  gnfactor_hypertasr_theta_omega: {steps: 200000, lr: 0.0005}
   3dda: {steps: 600000, lr: 0.0001}
   3dda_transformer: {steps: 600000, lr: 0.0001}
   3dda_hypertasr: {steps: 600000, lr: 0.0001}

@@ -180,3 +180,12 @@ def test_corrupt_trajectory_is_one_line_exit_2(tmp_path):
     err = [line for line in r.stderr.splitlines() if line.startswith("error:")]
     assert len(err) == 1 and "trajectory.h5" in err[0] and "Traceback" not in r.stderr
     assert (out / "keep.txt").read_text() == "precious"
+
+
+def test_paper_profile_keeps_the_papers_iterations():
+    """The default profile's per-variant step counts must not leak into the paper profile's."""
+    from hypertasr.config import Params, from_dict
+
+    paper = from_dict(Params, resolve_profile("paper", ROOT))
+    for v in paper.train_runs.variants:
+        assert paper.train_config(v).steps == (200_000 if v.startswith("gnfactor") else 600_000), v
