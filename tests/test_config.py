@@ -130,7 +130,7 @@ def test_variant_override_applies():
     params = from_dict(Params, resolve_profile("default", ROOT))
     assert params.train_config("gnfactor").optimizer == "lamb"
     assert params.train_config("3dda").optimizer == "adam"
-    assert params.train_config("gnfactor").steps == params.train.steps  # not overridden: shared value
+    assert params.train_config("gnfactor").batch_size == params.train.batch_size  # not overridden: shared
     raw = resolve_profile("default", ROOT)
     assert params.train_config("3dda").steps == raw["variants"]["3dda"]["steps"] != params.train.steps
     assert params.model_config().image_size == params.keyposes.image_size
