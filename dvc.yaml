@@ -623,6 +623,14 @@ stages:
           cache: false
       - reports/tables/failures.tex:
           cache: false
+      - reports/tables/power.md:
+          cache: false
+      - reports/tables/power.tex:
+          cache: false
+      - reports/tables/offline.md:
+          cache: false
+      - reports/tables/offline.tex:
+          cache: false
       - reports/tables/compute:
           cache: false
       - reports/figures:

@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 from report_fixture import GOLDEN, build
@@ -78,3 +79,16 @@ def test_page_states_deviations_and_paper_benchmark(report_dir):
     assert "s / 1k steps (this CPU)" in (report_dir / "tables" / "compute" / "table8_compute.md").read_text()
     md = (report_dir / "README.md").read_text()
     assert "](figures/success_bars.png)" in md and "/tmp" not in md and "/tmp" not in page
+
+
+def test_report_stage_declares_every_file_it_writes(report_dir):
+    """Every file build_report writes is an output of the report stage in dvc.yaml (a file or a folder
+    above it): an undeclared table would be neither tracked nor compared by the golden hashes."""
+    import yaml
+
+    stage = yaml.safe_load((Path(__file__).parents[2] / "dvc.yaml").read_text())["stages"]["report"]
+    outs = [next(iter(o)) if isinstance(o, dict) else o for o in stage["outs"]]
+    declared = [o.removeprefix("reports/") for o in outs]
+    undeclared = [f for f in _files(report_dir)
+                  if not any(f == d or f.startswith(d.rstrip("/") + "/") for d in declared)]
+    assert not undeclared, f"written by the report but not outs of its stage in dvc.yaml: {undeclared}"
