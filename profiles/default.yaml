@@ -112,13 +112,12 @@ offline:                # the offline keypose metric (offline@<variant>-<seed>) 
   noop_target_cm: 3.0   # ... while the target is more than 3 cm away
 eval:                   # closed-loop evaluation (eval@<variant>-<seed>) and the oracle
   seeds: [0, 1, 2, 3, 4]  # the paper: 5 eval seeds
-  # The paper: 25.  Here 3, so that 10 variants x 5 seeds x 10 tasks x 3 = 1500 episodes fit the
-  # 2-core machine's 2 h (make bench eval; CPU seconds, which other processes' load does not inflate):
-  # ~0.33 CPU s per keypose at 128 px (render + policy + planning + simulation), start-up ~60 s per
-  # stage.  Demo-length episodes (~6 keyposes, the oracle's mean): 1500 x 6 x 0.33 / 2 cores = 25 min,
-  # + 10 x 1 min start-up = 35 min (3.4x margin).  Every episode to the 25-keypose limit (the worst
-  # case): 1500 x 25 x 0.33 / 2 = 103 min + 10 = 113 min.  The trained 3dda_hypertasr-0 (1500 steps)
-  # measured 0.70 CPU s per episode (1.95 keyposes): 1500 x 0.70 / 2 = 9 min + 10.
+  # The paper: 25.  Here 3: the 18 runs x 5 seeds x 10 tasks x 3 = 2700 episodes at ~0.33 CPU s per
+  # keypose (render + policy + planning + simulation; make bench eval) and ~60 s start-up per stage, on
+  # 2 cores: demo-length episodes (~6 keyposes, the oracle's mean) 2700 x 6 x 0.33 / 2 = 45 min + 18 min
+  # = 63 min of the 1.5 h budget; every episode to the 25-keypose limit would take 3.4 h (the `stuck`
+  # rule now ends the episodes of a policy that repeats a skipped keypose, most limit-length ones before).
+  # The report's power table says what more episodes would buy.
   episodes_per_task: 3
   max_keyposes: 25      # the paper's limit
   workers: 2            # one simulator per core; results do not depend on it
