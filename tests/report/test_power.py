@@ -82,3 +82,21 @@ def test_power_record_for_a_claim():
     assert 0 < pw.power_paper < 1
     assert pw.projected(10, 4.0) < pw.projected(3, 1.0)
     assert math.isnan(power(Arm(1, float("nan"), 0.004), c, 0.05, 0.05, 0.093).half_width)
+
+
+def test_claims_use_the_target_and_the_claimed_direction():
+    from report_fixture import fixture_results
+
+    from hypertasr.report.claims import Claim, check_claims
+
+    r = fixture_results()
+    loose = {v.claim.id: v for v in check_claims(r, 0.05, 0.05, 0.05, target=0.20)}
+    tight = {v.claim.id: v for v in check_claims(r, 0.05, 0.05, 0.05, target=0.05)}
+    assert loose["1"].power.runs_needed < tight["1"].power.runs_needed
+    assert 0 < tight["1"].power.power_paper < 1
+    # the same pair (3 runs each) as an equivalence claim, or claimed the other way round: no power
+    # against the paper's difference, which is not an effect in the claimed direction
+    pair = ("gnfactor_hypertasr", "gnfactor")
+    for kind in ("equivalent", "less"):
+        (v,) = check_claims(r, 0.05, 0.05, 0.05, claims=[Claim("x", "", *pair, kind)])
+        assert v.paper_diff > 0 and math.isnan(v.power.power_paper), kind

@@ -123,7 +123,7 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     out = Path(out_dir)
     figs, tabs = out / "figures", out / "tables"
     written: list[Path] = []
-    verdicts = check_claims(r, s.alpha, s.min_effect, s.equivalence_margin)
+    verdicts = check_claims(r, s.alpha, s.min_effect, s.equivalence_margin, s.ci_target)
 
     t1, t3 = B.table1(r), B.table3(r)
     t_abl = [B.table_ablation_tasks(r, p) for p in ("voxel", "pointcloud") if B._paradigm_variants(r, p)]

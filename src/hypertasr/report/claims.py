@@ -165,7 +165,10 @@ def check_claims(r: Results, alpha: float, min_effect: float, margin: float, tar
         v = check_claim(c, samples, alpha, min_effect, margin)
         if c.metric == "success":
             arms = [Arm.of(r.run_success(x), r.run_eval_variance(x)) for x in (c.treatment, c.control)]
-            paper = None if v.paper_diff is None else v.paper_diff / 100
+            # The power to detect the paper's effect in the claimed direction (none for equivalence,
+            # or where the paper's own difference points the other way).
+            sign = {"greater": 1.0, "less": -1.0}.get(c.kind, 0.0)
+            paper = None if v.paper_diff is None or sign * v.paper_diff <= 0 else abs(v.paper_diff) / 100
             v = replace(v, power=power(*arms, target, alpha, paper))
         out.append(v)
     return out
