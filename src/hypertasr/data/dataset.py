@@ -248,12 +248,15 @@ class KeyposeDataset:
         if batch_size <= 0:
             raise ValueError(f"batch_size must be positive, got {batch_size}")
         self._psi = None  # encode images, not an older cache
-        chunks = []
-        for start in range(0, len(self), batch_size):
-            ids = np.arange(start, min(start + batch_size, len(self)))
-            chunks.append(self._encode(_float_rgb(self._gather("rgb", ids))))
-        self._psi = torch.cat(chunks).contiguous()
+        self._psi = self._over_images(self._encode, batch_size)
         return self._psi
+
+    def _over_images(self, fn, batch_size: int) -> Tensor:
+        """``fn`` (float rgb (B, 3, H, W) -> (B, ...)) over every sample's image, in index order and
+        chunks of ``batch_size``, concatenated (N, ...): the same on every call."""
+        chunks = [fn(_float_rgb(self._gather("rgb", np.arange(start, min(start + batch_size, len(self))))))
+                  for start in range(0, len(self), batch_size)]
+        return torch.cat(chunks).contiguous()
 
     @torch.no_grad()
     def precompute_features(self, backbone: nn.Module, batch_size: int = 64) -> Tensor:
@@ -265,12 +268,8 @@ class KeyposeDataset:
         if batch_size <= 0:
             raise ValueError(f"batch_size must be positive, got {batch_size}")
         param = next(iter(backbone.parameters()), None)
-        chunks = []
-        for start in range(0, len(self), batch_size):
-            ids = np.arange(start, min(start + batch_size, len(self)))
-            rgb = _float_rgb(self._gather("rgb", ids))
-            chunks.append(backbone(rgb if param is None else rgb.to(param.device)).detach().float().cpu())
-        self._features = torch.cat(chunks).contiguous()
+        self._features = self._over_images(
+            lambda rgb: backbone(rgb if param is None else rgb.to(param.device)).detach().float().cpu(), batch_size)
         return self._features
 
     @property
