@@ -212,6 +212,7 @@ stages:
       - src/hypertasr/train
     params:
       - profile
+      - device
       - tasks
       - seed
       - progress_encoder
@@ -249,6 +250,7 @@ stages:
       - src/hypertasr/train
     params:
       - profile
+      - device
       - tasks
       - seed
       - backbone
@@ -295,6 +297,7 @@ stages:
         - src/hypertasr/train/sampling.py
       params:
         - profile
+        - device
         - tasks
         - scene_bounds
         - model
@@ -399,6 +402,7 @@ stages:
         - src/hypertasr/stage.py
       params:
         - profile
+        - device
         - tasks
         - eval.seeds
         - eval.episodes_per_task
@@ -462,6 +466,7 @@ stages:
         - src/hypertasr/stage.py
       params:
         - profile
+        - device
         - tasks
         - offline
         - scene_bounds
@@ -522,6 +527,7 @@ stages:
         - src/hypertasr/stage.py
       params:
         - profile
+        - device
         - tasks
         - scene_bounds
         - model

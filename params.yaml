@@ -26,6 +26,7 @@ keyposes:
   stop_buffer: 4
   depth_max: 2.0
 seed: 0
+device: auto
 language:
   max_length: 32
 progress_encoder:
@@ -103,6 +104,7 @@ train:
   log_every: 20
   num_threads: 2
   sampling: task_balanced
+  world_size: 1
 variants:
   gnfactor:
     optimizer: lamb
@@ -218,6 +220,7 @@ eval:
   episodes_per_task: 3
   max_keyposes: 25
   workers: 2
+  backend: local
 report:
   saliency_variants:
   - gnfactor

@@ -18,6 +18,7 @@ keyposes:
   stop_buffer: 4
   depth_max: 2.0
 seed: 0                 # encoder pretraining seed
+device: auto            # cpu | cuda | auto (cuda when available): training, eval policy, saliency
 language:
   max_length: 32
 progress_encoder:       # stands in for the frozen SD VAE encoder (psi_t)
@@ -68,6 +69,7 @@ train:                  # shared by every variant
   num_threads: 2        # both cores; 2 threads are bit-reproducible run to run here, but their
                         # weights differ from 1 thread's (summation order), so the toy keeps 1
   sampling: task_balanced  # every task gets the same share of updates, whatever its demos' length
+  world_size: 1         # DDP processes (torchrun); batch_size must be a multiple of it
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
                         # Adam 1e-4), which at 1500 steps left translation unlearned (docs/experiments.md),
                         # and 3000 steps for both paradigms: the 18 runs of train_runs fill the 3 h budget
@@ -121,6 +123,7 @@ eval:                   # closed-loop evaluation (eval@<variant>-<seed>) and the
   episodes_per_task: 3
   max_keyposes: 25      # the paper's limit
   workers: 2            # one simulator per core; results do not depend on it
+  backend: local        # local | ray (RAY_ADDRESS, or a local cluster); results do not depend on it
 report:                 # the report stage and its attention maps (saliency@<variant>)
   saliency_variants: [gnfactor, gnfactor_hypertasr, 3dda, 3dda_hypertasr]
   saliency_tasks: [pick_cube, stack_cube]

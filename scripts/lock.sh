@@ -12,7 +12,7 @@ echo "[lock] resolving in a fresh venv ($tmp)"
 $PY -m venv "$tmp/venv"
 "$tmp/venv/bin/pip" install -q --upgrade "pip<25" wheel
 "$tmp/venv/bin/pip" install -q torch==2.13.0
-"$tmp/venv/bin/pip" install -q ".[dev]"
+"$tmp/venv/bin/pip" install -q ".[dev,cluster]"
 {
   echo "# Every Python package of the environment, transitive ones included: set-up installs"
   echo "# exactly these (scripts/setup.sh).  Regenerate on purpose with \`make lock\`."

@@ -26,6 +26,8 @@ from hypertasr.config.sections import (
 )
 from hypertasr.config.train import TrainConfig
 
+DEVICES = ("auto", "cpu", "cuda")
+
 
 @dataclass(frozen=True)
 class Params:
@@ -37,6 +39,9 @@ class Params:
     val: ValParams = field(default_factory=ValParams)
     """The held-out validation demos of the offline metric (val_demos@, val_keyposes@, offline@)."""
     keyposes: KeyposeParams = field(default_factory=KeyposeParams)
+    device: str = "auto"
+    """Where torch runs training, the eval policy and saliency: cpu, cuda, or auto (cuda when
+    available).  It changes the bytes; the device used is written into each output's config."""
     seed: int = 0
     """Seed of the encoder pretraining stages (progress_encoder, backbone)."""
     language: LanguageParams = field(default_factory=LanguageParams)
@@ -67,6 +72,7 @@ class Params:
     def validate(self, key: str = "") -> None:
         _check(len(self.tasks) > 0, "tasks", "must name at least one task")
         _check(len(set(self.tasks)) == len(self.tasks), "tasks", "lists a task twice")
+        _check(self.device in DEVICES, "device", f"unknown device '{self.device}'; known: {', '.join(DEVICES)}")
         _check(self.profile.replace("_", "").isalnum(), "profile", f"must be a plain name, got {self.profile!r}")
         _check(0 <= self.train_augment_shift <= 0.5, "train_augment_shift",
                f"must be in [0, 0.5], got {self.train_augment_shift}")

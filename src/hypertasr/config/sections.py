@@ -160,6 +160,9 @@ def max_episode_seed(eval_seeds: Sequence[int], episodes_per_task: int) -> int:
     return EPISODES_PER_SEED * max(int(s) for s in eval_seeds) + EPISODES_PER_SEED - 1
 
 
+EVAL_BACKENDS = ("local", "ray")
+
+
 @dataclass(frozen=True)
 class EvalParams:
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
@@ -170,6 +173,9 @@ class EvalParams:
     """Keyposes an episode may use before it fails with "keypose limit" (the paper: 25)."""
     workers: int = 1
     """Parallel worker processes, one simulator and one policy each; results do not depend on it."""
+    backend: str = "local"
+    """local: worker processes on this machine; ray: Ray tasks on the cluster at RAY_ADDRESS (a
+    local one when unset).  Results do not depend on it."""
 
     def validate(self, key: str) -> None:
         _check(len(self.seeds) > 0, f"{key}.seeds", "must list at least one eval seed")
@@ -182,6 +188,8 @@ class EvalParams:
                f"must be in [1, {EPISODES_PER_SEED}], got {self.episodes_per_task}")
         _check(1 <= self.max_keyposes <= 200, f"{key}.max_keyposes", f"must be in [1, 200], got {self.max_keyposes}")
         _check(1 <= self.workers <= 64, f"{key}.workers", f"must be in [1, 64], got {self.workers}")
+        _check(self.backend in EVAL_BACKENDS, f"{key}.backend",
+               f"unknown backend '{self.backend}'; known: {', '.join(EVAL_BACKENDS)}")
 
 
 @dataclass(frozen=True)

@@ -41,13 +41,17 @@ class TrainConfig:
     """Log the mean of each loss component over this many steps to dvclive."""
     num_threads: int = 1
     """torch.set_num_threads during training; results change with it, so it is pinned."""
+    world_size: int = 1
+    """Data-parallel processes (torchrun, DDP: gloo on CPU, NCCL on CUDA); each takes
+    batch_size / world_size samples of every step's batch.  It changes the bytes (reduction order)."""
     sampling: str = "uniform"
     """uniform: every sample once per epoch; task_balanced: every task as often as every other
     (the batch slots cycle through the tasks), so long tasks do not take most of the updates."""
 
     def validate(self, key: str = "train") -> None:
         _check = checker(key)
-        for name in ("steps", "batch_size", "warmup", "checkpoint_every", "log_every", "num_threads"):
+        for name in ("steps", "batch_size", "warmup", "checkpoint_every", "log_every", "num_threads",
+                     "world_size"):
             v = getattr(self, name)
             _check(isinstance(v, int) and not isinstance(v, bool), name, f"must be an integer, got {v!r}")
         for name in ("lr", "weight_decay", "grad_clip"):
@@ -67,5 +71,8 @@ class TrainConfig:
         _check(self.checkpoint_every >= 1, "checkpoint_every", f"must be >= 1, got {self.checkpoint_every}")
         _check(self.log_every >= 1, "log_every", f"must be >= 1, got {self.log_every}")
         _check(1 <= self.num_threads <= 64, "num_threads", f"must be in [1, 64], got {self.num_threads}")
+        _check(1 <= self.world_size <= 64, "world_size", f"must be in [1, 64], got {self.world_size}")
+        _check(self.batch_size % self.world_size == 0, "batch_size",
+               f"must be a multiple of world_size={self.world_size}, got {self.batch_size}")
         _check(self.sampling in SAMPLINGS, "sampling",
                f"unknown sampling '{self.sampling}'; known: {', '.join(SAMPLINGS)}")
