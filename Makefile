@@ -1,14 +1,16 @@
 # Two commands: `make repro` (set-up + dvc repro on the default profile) and
 # `make test` (set-up + every test, including the toy-pipeline hash check).
 PROFILE ?= default
+TORCH ?= auto
 VENV := .venv
 BIN := $(VENV)/bin
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
 .PHONY: setup repro test test-fast bench doctor lint profile golden lock
 
+# TORCH=cpu|cuda|auto: torch's build (auto: cuda when an NVIDIA GPU is present; scripts/setup.sh)
 setup:
-	@bash scripts/setup.sh
+	@TORCH=$(TORCH) bash scripts/setup.sh
 
 profile: setup
 	@$(BIN)/python -m hypertasr profile $(PROFILE)

@@ -23,16 +23,18 @@ model:
 train:
   steps: 200000
   batch_size: 1
-variants:               # the paper: GNFactor LAMB 5e-4 for 200k iterations, 3DDA Adam 1e-4 for 600k
+device: cuda            # fail early on a machine without a GPU rather than train 200k steps on the CPU
+variants:               # the paper: GNFactor LAMB 5e-4 for 200k iterations, batch 1, one GPU (no DDP);
+                        # 3DDA Adam 1e-4 for 600k, batch 240 over four GPUs (DDP: 60 per GPU)
   gnfactor: {steps: 200000, lr: 0.0005}
   gnfactor_hypertasr: {steps: 200000, lr: 0.0005}
   gnfactor_hypertasr_distill: {steps: 200000, lr: 0.0005}
   gnfactor_hypertasr_tau: {steps: 200000, lr: 0.0005}
   gnfactor_hypertasr_theta_omega: {steps: 200000, lr: 0.0005}
-  3dda: {steps: 600000, lr: 0.0001}
-  3dda_transformer: {steps: 600000, lr: 0.0001}
-  3dda_hypertasr: {steps: 600000, lr: 0.0001}
-  3dda_hypertasr_tau: {steps: 600000, lr: 0.0001}
-  3dda_hypertasr_theta_omega: {steps: 600000, lr: 0.0001}
+  3dda: {steps: 600000, lr: 0.0001, batch_size: 240, world_size: 4}
+  3dda_transformer: {steps: 600000, lr: 0.0001, batch_size: 240, world_size: 4}
+  3dda_hypertasr: {steps: 600000, lr: 0.0001, batch_size: 240, world_size: 4}
+  3dda_hypertasr_tau: {steps: 600000, lr: 0.0001, batch_size: 240, world_size: 4}
+  3dda_hypertasr_theta_omega: {steps: 600000, lr: 0.0001, batch_size: 240, world_size: 4}
 eval:                   # the paper: 5 seeds x 25 episodes per task, at most 25 keyposes
   episodes_per_task: 25

@@ -18,4 +18,5 @@ $PY -m venv "$tmp/venv"
   echo "# exactly these (scripts/setup.sh).  Regenerate on purpose with \`make lock\`."
   "$tmp/venv/bin/pip" freeze --exclude-editable | grep -v -E '^(hypertasr|-e )'
 } > requirements.lock
+"$tmp/venv/bin/python" scripts/cuda_lock.py
 echo "[lock] wrote requirements.lock ($(grep -vc '^#' requirements.lock) packages, sha256 $(sha256sum requirements.lock | cut -c1-12))"

@@ -1,13 +1,28 @@
 #!/usr/bin/env bash
 # Idempotent set-up: apt packages for software Vulkan, a virtual environment,
-# torch first, then every package at the version requirements.lock names, then the
+# torch first, then every package at the version the lock names, then the
 # project itself (no dependency resolution).  Quick when everything is in place.
+#
+# TORCH=cpu|cuda|auto (default auto): which torch build.  auto is cuda when an NVIDIA GPU
+# answers `nvidia-smi -L`.  cpu installs requirements.lock; cuda installs requirements-cuda.lock
+# (the same pins with torch's CUDA build from PyPI).  Switching rebuilds the environment's packages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 VENV=${VENV:-.venv}
 PY=${PYTHON:-python3.11}
 STAMP="$VENV/.setup-stamp"
+TORCH=${TORCH:-auto}
+if [ "$TORCH" = auto ]; then
+  if command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi -L >/dev/null 2>&1; then TORCH=cuda; else TORCH=cpu; fi
+fi
+case "$TORCH" in
+  cpu) LOCK=requirements.lock; PIP_SRC=() ;;
+  # PyPI alone: the CPU wheel in a local wheel folder would satisfy torch==X as well.
+  cuda) LOCK=requirements-cuda.lock; PIP_SRC=(--isolated)
+        [ -f /etc/ssl/certs/ca-certificates.crt ] && PIP_SRC+=(--cert /etc/ssl/certs/ca-certificates.crt) ;;
+  *) echo "[setup] TORCH must be cpu, cuda or auto, got '$TORCH'" >&2; exit 2 ;;
+esac
 
 need_apt() {
   command -v vulkaninfo >/dev/null 2>&1 || return 0
@@ -40,15 +55,15 @@ if [ ! -x "$VENV/bin/python" ]; then
   $PY -m venv "$VENV"
 fi
 
-hash_inputs=$(cat pyproject.toml requirements.lock scripts/setup.sh | sha256sum | cut -d' ' -f1)
+hash_inputs=$(cat pyproject.toml "$LOCK" scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$hash_inputs" ]; then
   exit 0
 fi
-echo "[setup] installing python packages"
+echo "[setup] installing python packages ($LOCK: torch for $TORCH)"
 "$VENV/bin/pip" install -q --upgrade "pip<25" wheel
-# torch first, so nothing pulls a CUDA build; then the lock, then the project without resolving.
-"$VENV/bin/pip" install -q "$(grep -E '^torch==' requirements.lock)"
-"$VENV/bin/pip" install -q -r requirements.lock
+# torch first, so nothing pulls another build; then the lock, then the project without resolving.
+"$VENV/bin/pip" "${PIP_SRC[@]}" install -q "$(grep -E '^torch==' "$LOCK")"
+"$VENV/bin/pip" "${PIP_SRC[@]}" install -q -r "$LOCK"
 "$VENV/bin/pip" install -q --no-deps -e .
 "$VENV/bin/pip" check
 echo "$hash_inputs" > "$STAMP"

@@ -189,3 +189,7 @@ def test_paper_profile_keeps_the_papers_iterations():
     paper = from_dict(Params, resolve_profile("paper", ROOT))
     for v in paper.train_runs.variants:
         assert paper.train_config(v).steps == (200_000 if v.startswith("gnfactor") else 600_000), v
+        # GNFactor: batch 1 on one GPU; 3DDA: batch 240 data-parallel over four GPUs
+        cfg = paper.train_config(v)
+        assert (cfg.batch_size, cfg.world_size) == ((1, 1) if v.startswith("gnfactor") else (240, 4)), v
+    assert paper.device == "cuda"

@@ -41,9 +41,10 @@ def seeded(seed: int, stream: str) -> Iterator[None]:
         yield
 
 
-def seed_globals(seed: int, step: int) -> None:
-    """Reseed torch, numpy and Python global RNGs for step ``step``."""
-    s = step_seed(seed, step, "global")
+def seed_globals(seed: int, step: int, stream: str = "global") -> None:
+    """Reseed torch, numpy and Python global RNGs for step ``step`` (a data-parallel rank other
+    than 0 passes its own ``stream``)."""
+    s = step_seed(seed, step, stream)
     torch.manual_seed(s)
     np.random.seed(s % (1 << 32))
     random.seed(s)

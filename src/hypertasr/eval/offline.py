@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from hypertasr.config.sections import OfflineParams
 from hypertasr.data.dataset import KeyposeDataset
+from hypertasr.devices import module_device, to_device
 from hypertasr.geometry import quat_angle, quat_multiply
 from hypertasr.seeding import step_seed
 
@@ -68,12 +69,14 @@ def predict_samples(policy: nn.Module, dataset: KeyposeDataset, seed: int = 0,
     torch is reseeded from ``(seed, i)`` (the diffusion policies draw their sampling noise from
     it), so the predictions are a function of the weights and the data alone."""
     policy.eval()
+    device = module_device(policy)
     cols: dict[str, list[np.ndarray]] = {k: [] for k in Predictions.__dataclass_fields__}
     for i in tqdm(range(len(dataset)), desc="offline", disable=not progress, unit="sample"):
         batch = dataset.get_batch([i])
         torch.manual_seed(step_seed(seed, i, "offline"))
         with torch.no_grad():
-            out = policy.predict(batch)
+            out = policy.predict(to_device(batch, device))
+        out = to_device(out, torch.device("cpu"))
         for key, value in (("position", out["position"]), ("quat", out["quat"]), ("open", out["open"][:, 0] > 0.5),
                            ("target_position", batch["target_pos"]), ("target_quat", batch["target_quat"]),
                            ("target_open", batch["target_open"][:, 0] > 0.5),

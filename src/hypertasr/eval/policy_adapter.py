@@ -25,6 +25,7 @@ from torch import Tensor, nn
 
 from hypertasr.config.params import Params
 from hypertasr.data.dataset import image_batch
+from hypertasr.devices import module_device, resolve_device, to_device
 from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.encoders.language import EmbeddingTable
 from hypertasr.eval.checks import check_run
@@ -51,6 +52,8 @@ class PolicyAdapter:
     def __init__(self, model: nn.Module, table: EmbeddingTable, progress_encoder: nn.Module | None,
                  scene_bounds: Sequence[float], task_index: int) -> None:
         self.model = model.eval()
+        self.device = module_device(model)
+        """Where the model is (``load_trained_policy``): inputs go there, outputs come back to the cpu."""
         self.table = table
         self.progress_encoder = progress_encoder
         self.scene_bounds = tuple(float(x) for x in scene_bounds)
@@ -85,25 +88,27 @@ class PolicyAdapter:
         if self.progress_encoder is not None:
             with torch.no_grad():
                 batch["psi"] = self.progress_encoder.encode(batch["rgb"]).detach().float()
-        return batch
+        return to_device(batch, self.device)
 
     @torch.no_grad()
     def act(self, observation: Observation, instruction: str) -> Keypose:
-        out = self.model.predict(self.batch(observation, instruction))
+        out = to_device(self.model.predict(self.batch(observation, instruction)), torch.device("cpu"))
         self.keyposes_done += 1
         return Keypose(position=out["position"][0].double().numpy(), quat_wxyz=out["quat"][0].double().numpy(),
                        open=bool(out["open"][0, 0] > 0.5),
                        ignore_collision=bool(out["ignore_collision"][0, 0] > 0.5))
 
 
-def load_trained_policy(params: Params, variant: str, run_dir: str | Path, backbone: nn.Module) -> nn.Module:
-    """The trained policy of ``run_dir`` (a ``train@`` output), in eval mode: built for ``variant``
-    around the frozen ``backbone``, then loaded with its fingerprint checked.  The one loader of
-    evaluation and saliency.  A missing checkpoint is an InputError naming the file."""
+def load_trained_policy(params: Params, variant: str, run_dir: str | Path, backbone: nn.Module,
+                        device: torch.device | None = None) -> nn.Module:
+    """The trained policy of ``run_dir`` (a ``train@`` output), in eval mode on ``device`` (default
+    cpu): built for ``variant`` around the frozen ``backbone``, then loaded with its fingerprint
+    checked.  The one loader of evaluation, the offline metric and saliency.  A missing checkpoint
+    is an InputError naming the file."""
     run_dir = check_run(run_dir)
     model = build_policy(get_variant(variant), params.model_config(), backbone=backbone)
     load_weights(model, run_dir)
-    return model.eval()
+    return model.to(device or torch.device("cpu")).eval()
 
 
 @dataclass
@@ -124,7 +129,8 @@ class TrainedPolicyFactory:
     def make_policy(self, task: str, episode: EpisodeSpec) -> PolicyAdapter:
         if "model" not in self._cache:
             backbone, progress = load_frozen_encoders(self.encoders_root)
-            self._cache["model"] = load_trained_policy(self.params, self.variant, self.run_dir, backbone)
+            self._cache["model"] = load_trained_policy(self.params, self.variant, self.run_dir, backbone,
+                                                       resolve_device(self.params.device))
             self._cache["progress"] = progress
             self._cache["table"] = EmbeddingTable(self.language_dir)
         if task not in self._cache:

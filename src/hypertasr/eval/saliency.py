@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from hypertasr.devices import module_device, to_device
 from hypertasr.io.jsonfile import read_json
 
 
@@ -31,10 +32,11 @@ def episode_samples(keyposes_root: str | Path, task: str, episode: int) -> np.nd
 
 def saliency_map(policy: torch.nn.Module, batch: dict[str, torch.Tensor]) -> np.ndarray:
     """|d ||representation||^2 / d rgb| summed over channels for a batch of one.  -> (H, W) float32"""
+    batch = to_device(batch, module_device(policy))
     rgb = batch["rgb"].detach().clone().requires_grad_(True)
     z = policy.representation({**batch, "rgb": rgb})
     (grad,) = torch.autograd.grad(z.float().pow(2).sum(), rgb)
-    return grad.abs().sum(1)[0].numpy().astype(np.float32)
+    return grad.abs().sum(1)[0].cpu().numpy().astype(np.float32)
 
 
 def compute_saliency(policy: torch.nn.Module, dataset, task: str, episode: int, keyposes_root: str | Path,

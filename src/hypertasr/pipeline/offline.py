@@ -12,6 +12,7 @@ import torch
 from hypertasr.config.params import Params
 from hypertasr.config.schema import to_dict
 from hypertasr.data.dataset import build_dataset
+from hypertasr.devices import describe, resolve_device
 from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.eval.checks import check_run
 from hypertasr.eval.offline import SAMPLE_COLUMNS, predict_samples, score, summarise
@@ -31,7 +32,8 @@ def run_offline(params: Params, variant: str, seed: int, run_dir: str | Path, ou
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders(encoders_root)
     dataset = build_dataset(params, progress, val_root, language_dir)
-    policy = load_trained_policy(params, variant, run_dir, backbone)
+    device = resolve_device(params.device)
+    policy = load_trained_policy(params, variant, run_dir, backbone, device)
     log.info("offline %s-%d: %s", variant, seed, dataset.describe())
     preds = predict_samples(policy, dataset)
     scores = score(preds, params.offline)
@@ -52,7 +54,8 @@ def run_offline(params: Params, variant: str, seed: int, run_dir: str | Path, ou
     write_csv(out_dir / "samples.csv", SAMPLE_COLUMNS, rows)
     write_json(out_dir / "metrics.json", metrics)
     write_json(out_dir / "config.json", {"variant": variant, "train_seed": int(seed), "profile": params.profile,
-                                         "run_dir": run_dir.as_posix(), "offline": to_dict(params.offline),
+                                         "run_dir": run_dir.as_posix(), "device": describe(device),
+                                         "offline": to_dict(params.offline),
                                          "checkpoint_fingerprint": (run_dir / "fingerprint.txt").read_text().strip()})
     log.info("offline %s-%d: hit rate %.3f, open-loop demo success %.3f", variant, seed,
              metrics["mean"]["hit_rate"], metrics["mean"]["open_loop_success"])

@@ -17,9 +17,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 from torch import nn
 
 from hypertasr.config.encoders import BackboneConfig, VAEConfig
+from hypertasr.devices import describe
 from hypertasr.encoders.backbone import MaskedAutoencoder, PatchMask, ResNetBackbone
 from hypertasr.encoders.images import ImageDataset
 from hypertasr.encoders.store import save_encoder
@@ -32,19 +34,21 @@ log = logging.getLogger(__name__)
 
 
 def _fit(model: nn.Module, images: np.ndarray, cfg: Any, seed: int, out_dir: str | Path | None, progress: bool,
-         desc: str, augment: Augment | None = None) -> None:
-    """Train ``model`` on ``images`` with ``cfg.train``; the loop's files go to ``out_dir`` (or a
-    temporary folder that is deleted)."""
+         desc: str, augment: Augment | None = None, device: torch.device | None = None) -> None:
+    """Train ``model`` on ``images`` with ``cfg.train`` on ``device`` (default cpu), and bring it
+    back to the cpu; the loop's files go to ``out_dir`` (or a temporary folder that is deleted)."""
     data = ImageDataset(images)
+    model.to(device or torch.device("cpu"))
     if out_dir is None:
         with tempfile.TemporaryDirectory() as tmp:
             train(model, data, cfg.train, tmp, seed, augment=augment, progress=progress, desc=desc)
     else:
         train(model, data, cfg.train, out_dir, seed, augment=augment, progress=progress, desc=desc)
+    model.cpu()
 
 
 def train_vae(images: np.ndarray, cfg: VAEConfig, seed: int, out_dir: str | Path | None = None,
-              progress: bool = True) -> ProgressVAE:
+              progress: bool = True, device: torch.device | None = None) -> ProgressVAE:
     """Pretrain the progress VAE on uint8 images (N, H, W, 3) with the generic loop; returns it frozen.
 
     ``out_dir`` keeps the loop's curves, metrics and resumable checkpoints; without
@@ -52,12 +56,12 @@ def train_vae(images: np.ndarray, cfg: VAEConfig, seed: int, out_dir: str | Path
     """
     with seeded(seed, "vae-init"):
         model = ProgressVAE(cfg)
-    _fit(model, images, cfg, seed, out_dir, progress, "vae")
+    _fit(model, images, cfg, seed, out_dir, progress, "vae", device=device)
     return model.freeze()
 
 
 def train_backbone(images: np.ndarray, cfg: BackboneConfig, seed: int, out_dir: str | Path | None = None,
-                   progress: bool = True) -> ResNetBackbone:
+                   progress: bool = True, device: torch.device | None = None) -> ResNetBackbone:
     """Masked-autoencoder pretraining on uint8 images (N, H, W, 3); returns the backbone frozen.
 
     H and W must be divisible by ``cfg.stride``.
@@ -67,7 +71,8 @@ def train_backbone(images: np.ndarray, cfg: BackboneConfig, seed: int, out_dir: 
         raise ValueError(f"image size {h}x{w} is not divisible by the backbone stride {cfg.stride}")
     with seeded(seed, "backbone-init"):
         model = MaskedAutoencoder(ResNetBackbone(cfg))
-    _fit(model, images, cfg, seed, out_dir, progress, "backbone", PatchMask(cfg.mask_ratio, cfg.mask_patch))
+    _fit(model, images, cfg, seed, out_dir, progress, "backbone", PatchMask(cfg.mask_ratio, cfg.mask_patch),
+         device=device)
     return model.backbone.freeze()
 
 
@@ -76,18 +81,20 @@ TRAINERS: dict[str, Callable[..., nn.Module]] = {"progress_encoder": train_vae, 
 
 
 def pretrain_encoder(kind: str, images: np.ndarray, cfg: VAEConfig | BackboneConfig, seed: int,
-                     out_dir: str | Path, profile: str) -> str:
-    """Pretrain encoder ``kind`` (a key of TRAINERS) on ``images`` and write ``out_dir``:
+                     out_dir: str | Path, profile: str, device: torch.device | None = None) -> str:
+    """Pretrain encoder ``kind`` (a key of TRAINERS) on ``images`` on ``device`` (default cpu) and
+    write ``out_dir``:
     ``model/`` (the frozen encoder), ``run/`` (the loop's curves and metrics) and
     ``summary.json``.  Returns the weights' fingerprint."""
     out_dir = Path(out_dir)
     tmp = out_dir.with_name(out_dir.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     log.info("pretraining %s on %d keyframe images %s", kind, len(images), images.shape[1:])
-    model = TRAINERS[kind](images, cfg, seed, out_dir=tmp / "run")
+    device = device or torch.device("cpu")
+    model = TRAINERS[kind](images, cfg, seed, out_dir=tmp / "run", device=device)
     fp = save_encoder(model, tmp / "model")
     write_json(tmp / "summary.json", dict(kind=kind, profile=profile, images=int(len(images)), seed=seed,
-                                          fingerprint=fp))
+                                          device=describe(device), fingerprint=fp))
     # Checkpoints are for resuming and timing is wall-clock: neither is a deterministic result.
     shutil.rmtree(tmp / "run" / "checkpoints", ignore_errors=True)
     (tmp / "run" / "timing.json").unlink(missing_ok=True)

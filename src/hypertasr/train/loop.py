@@ -48,6 +48,7 @@ from torch import Tensor, nn
 from tqdm.auto import tqdm
 
 from hypertasr.config.train import TrainConfig
+from hypertasr.devices import module_device, to_device
 from hypertasr.io.atomic import atomic_write_text
 from hypertasr.io.fingerprint import param_counts
 from hypertasr.io.jsonfile import dumps_json
@@ -60,6 +61,15 @@ from hypertasr.train.checkpoint import (
     rng_state,
     save_checkpoint,
     set_rng_state,
+)
+from hypertasr.train.distributed import (
+    SINGLE,
+    DistContext,
+    barrier,
+    data_parallel,
+    global_stream,
+    mean_over_ranks,
+    shard,
 )
 from hypertasr.train.live import write_live
 from hypertasr.train.optim import build_optimizer, build_scheduler
@@ -90,21 +100,19 @@ def collate(dataset: Any, indices: Tensor) -> Batch:
     return out
 
 
-def _to_device(batch: Batch, device: torch.device) -> Batch:
-    return {k: v.to(device) if isinstance(v, Tensor) else v for k, v in batch.items()}
-
-
 # --------------------------------------------------------------------------- one step
 def update_step(policy: nn.Module, optimizer: torch.optim.Optimizer, batch: Batch,
-                grad_clip: float = 0.0) -> dict[str, float]:
+                grad_clip: float = 0.0, loss_fn: Callable[[Batch], dict] | None = None) -> dict[str, float]:
     """One gradient step: loss, backward, clip, optimiser step.
 
+    ``loss_fn`` (default ``policy.compute_loss``) is the data-parallel wrapper under DDP, whose
+    backward averages the gradients over the ranks before the clip.
     Returns every scalar entry of ``policy.compute_loss(batch)`` as a float, plus
     ``grad_norm`` (the global L2 norm before clipping).  Raises FloatingPointError
     on a non-finite total loss, so a diverged run fails instead of writing NaNs.
     """
     optimizer.zero_grad(set_to_none=True)
-    losses = policy.compute_loss(batch)
+    losses = (loss_fn or policy.compute_loss)(batch)
     if "total" not in losses:
         raise KeyError(f"{type(policy).__name__}.compute_loss must return a 'total' entry; got {sorted(losses)}")
     total = losses["total"]
@@ -151,18 +159,25 @@ def train(
     stop_at: int | None = None,
     progress: bool = True,
     desc: str = "train",
+    dist: DistContext = SINGLE,
 ) -> TrainResult:
     """Train ``policy`` on ``dataset`` for ``cfg.steps`` steps, resuming from ``ckpt_dir`` if possible.
 
     ``augment(batch, generator) -> batch`` runs on each batch with a generator
     seeded from ``(seed, step)``.  ``stop_at`` stops after that many steps with a
-    checkpoint but no final outputs (what an interrupted run leaves behind).
+    checkpoint but no final outputs (what an interrupted run leaves behind).  ``dist`` is this
+    process's place in a data-parallel run (``hypertasr.train.distributed``): every rank calls
+    ``train`` alike, rank 0 alone writes files.
     """
+    if dist.world_size != cfg.world_size:
+        raise ValueError(f"train.world_size={cfg.world_size}, but this process is one of {dist.world_size}")
     cfg.validate("train")
     out_dir = Path(out_dir)
     ckpt_dir = Path(ckpt_dir) if ckpt_dir is not None else out_dir / "checkpoints"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    if dist.is_main:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        ckpt_dir.mkdir(parents=True, exist_ok=True)
+    barrier(dist)
     # The loop reseeds global RNGs every step; the caller gets its own states back afterwards,
     # as well as its thread count and determinism setting.
     prev_threads, prev_det = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
@@ -174,7 +189,8 @@ def train(
     torch.use_deterministic_algorithms(True)
     try:
         with torch.random.fork_rng(devices=[]):
-            return _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, progress, desc)
+            return _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at,
+                          progress and dist.is_main, desc, dist)
     finally:
         torch.set_num_threads(prev_threads)
         torch.use_deterministic_algorithms(prev_det)
@@ -182,13 +198,14 @@ def train(
         random.setstate(prev_py)
 
 
-def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, progress, desc) -> TrainResult:
+def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, progress, desc, dist) -> TrainResult:
     cfg_dict = dataclasses.asdict(cfg)
     trainable = [p for p in policy.parameters() if p.requires_grad]
     optimizer = build_optimizer(trainable, cfg)
     scheduler = build_scheduler(optimizer, cfg)
     order = batch_order(dataset, cfg, seed)
-    device = next(policy.parameters()).device
+    device = module_device(policy)
+    loss_fn = data_parallel(policy, dist) if dist.enabled else None
 
     step, history, window, window_n = 0, [], {}, 0
     ckpt = latest_checkpoint(ckpt_dir)
@@ -209,6 +226,9 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
     end = cfg.steps if stop_at is None else min(cfg.steps, stop_at)
 
     def checkpoint() -> None:
+        if not dist.is_main:
+            barrier(dist)
+            return
         path = checkpoint_path(ckpt_dir, step)
         save_checkpoint(path, {
             "format": CHECKPOINT_FORMAT, "step": step, "seed": seed, "config": cfg_dict, "dataset_len": len(dataset),
@@ -220,19 +240,22 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
             if old != path:
                 old.unlink()
         write_live(out_dir / "live", history)  # curves so far, for watching a long run
+        barrier(dist)
 
     policy.train()
     t_loop, t_update, n_timed = time.perf_counter(), 0.0, 0
     bar = tqdm(total=cfg.steps, initial=step, desc=desc, disable=not progress, dynamic_ncols=True)
     while step < end:
-        seed_globals(seed, step)
+        seed_globals(seed, step, global_stream(dist))
         batch = collate(dataset, order.indices(step))
         if augment is not None:
             batch = augment(batch, make_generator(seed, step, "augment"))
-        batch = _to_device(batch, device)
+        # Every rank draws and augments the whole batch, then keeps its slice: the samples of a
+        # step are those of world size 1.
+        batch = to_device(shard(batch, dist, cfg.batch_size), device)
         lr = optimizer.param_groups[0]["lr"]
         t0 = time.perf_counter()
-        losses = update_step(policy, optimizer, batch, cfg.grad_clip)
+        losses = mean_over_ranks(update_step(policy, optimizer, batch, cfg.grad_clip, loss_fn), dist)
         t_update += time.perf_counter() - t0
         n_timed += 1
         scheduler.step()
@@ -246,7 +269,8 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
             history.append(row)
             window, window_n = {}, 0
             bar.set_postfix(loss=f"{row['total']:.4g}")
-            log.info("step %d: %s", step, {k: round(v, 6) for k, v in row.items() if k != "step"})
+            if dist.is_main:
+                log.info("step %d: %s", step, {k: round(v, 6) for k, v in row.items() if k != "step"})
         if step % cfg.checkpoint_every == 0 or step == end:
             checkpoint()
         bar.update(1)
@@ -256,6 +280,9 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
 
     if step < cfg.steps:
         return TrainResult(out_dir, step, False, resumed_from, None, dict(history[-1]) if history else {})
+    if not dist.is_main:
+        barrier(dist)  # rank 0 writes the outputs
+        return TrainResult(out_dir, step, True, resumed_from, None, {k: v for k, v in history[-1].items() if k != "step"})
 
     fp = save_weights(policy, out_dir / "model.safetensors")
     atomic_write_text(out_dir / "fingerprint.txt", fp + "\n")
@@ -273,4 +300,5 @@ def _train(policy, dataset, cfg, out_dir, ckpt_dir, seed, augment, stop_at, prog
             "update_s_per_1k_steps": 1000 * t_update / n_timed if n_timed else None,
         }))
     atomic_write_text(out_dir / "train_config.json", dumps_json({"seed": seed, "train": cfg_dict}))
+    barrier(dist)
     return TrainResult(out_dir, step, True, resumed_from, fp, final)
