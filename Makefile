@@ -32,7 +32,7 @@ bench: setup
 	$(BIN)/python -m hypertasr.bench all
 
 lint: setup
-	$(BIN)/ruff check src stages tests
+	$(BIN)/ruff check src stages tests scripts
 	$(BIN)/lint-imports --no-cache
 
 golden: setup

@@ -2,7 +2,9 @@
 
 Checks that (1) every stage's output hashes equal the golden ones in
 tests/golden/toy_hashes.json (when this machine's platform class matches the
-golden's), and (2) a forced second run gives identical hashes.
+golden's), (2) a forced second run gives identical hashes, and (3) a train stage
+and its upstream travel through a DVC remote (a local folder, and moto's S3) by
+the run-cache: a fresh clone restores them without running any (docs/cluster.md).
 
 The golden file was made by another run, so when it applies it already checks
 run-to-run identity of every stage; the forced second run then repeats a few
@@ -142,3 +144,66 @@ def test_profile_recorded(toy_runs):
     work, _, _, _ = toy_runs
     meta = json.loads(next((work / "data" / "keyposes").glob("*/meta.json")).read_text())
     assert meta["profile"] == "toy"
+
+
+ROUNDTRIP = "train@gnfactor-0"
+"""The train stage the remote round trips restore in a fresh clone, with everything upstream of
+it (demos, keyposes, the three encoders: 24 stages of the toy DAG)."""
+
+
+def _remote_kit():
+    """tests/remote/remote_kit.py, the round-trip helpers shared with tests/remote."""
+    kit_dir = str(ROOT / "tests" / "remote")
+    if kit_dir not in sys.path:
+        sys.path.insert(0, kit_dir)
+    import remote_kit
+
+    return remote_kit
+
+
+@pytest.mark.parametrize("store", ["local", "s3"])
+def test_run_cache_roundtrip(toy_runs, tmp_path, store):
+    """Clone A, the toy repo above, pushes ROUNDTRIP with its upstream and the run-cache; clone
+    B, a fresh copy of the same tree (no dvc.lock, no cache), restores every one of those stages
+    from the run-cache with `dvc repro --pull` without running any (its python is a stub that
+    fails), to clone A's hashes.  `local` is the default remote of .dvc/config pointed elsewhere
+    with --local; `s3` is moto's S3 server through dvc-s3."""
+    kit = _remote_kit()
+    work = toy_runs[0]
+    env = kit.base_env(work / "src")
+    b = tmp_path / "b"
+    b.mkdir()
+    kit.copy_tree(work, b)
+    kit.git_init(b, env)
+    stub = tmp_path / "stub"
+    config_local = work / ".dvc" / "config.local"
+    saved = config_local.read_bytes() if config_local.is_file() else None
+    try:
+        if store == "local":
+            remote = tmp_path / "remote"
+            kit.use_local_remote(work, remote, env)
+            pushed = kit.push(work, env, [ROUNDTRIP])
+            kit.use_local_remote(b, remote, env)
+            got = kit.restore_from_remote(b, [ROUNDTRIP], env, stub)
+        else:
+            env = dict(env, **kit.S3_CREDENTIALS)
+            with kit.moto_s3("hypertasr-e2e") as endpoint:
+                url = "s3://hypertasr-e2e/dvc"
+                kit.use_s3_remote(work, url, endpoint, env)
+                pushed = kit.push(work, env, [ROUNDTRIP])
+                kit.use_s3_remote(b, url, endpoint, env)
+                got = kit.restore_from_remote(b, [ROUNDTRIP], env, stub)
+    finally:  # clone A's remote settings as they were
+        if saved is None:
+            config_local.unlink(missing_ok=True)
+        else:
+            config_local.write_bytes(saved)
+    print(f"\n{store} round trip: push {pushed:.1f} s, "
+          + ", ".join(f"{k} {v:.1f} s" for k, v in got.seconds.items()))
+    restored_b = kit.lock_outs(b / "dvc.lock")
+    assert ROUNDTRIP in got.restored, got.log
+    assert {"language", "progress_encoder", "backbone"} <= set(got.restored), got.log
+    assert sorted(got.restored) == sorted(restored_b), got.log
+    assert restored_b == kit.lock_outs(work / "dvc.lock", sorted(restored_b))
+    model = Path("runs/train/gnfactor-0/model.safetensors")
+    assert kit.sha256(b / model) == kit.sha256(work / model)
