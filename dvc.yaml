@@ -192,6 +192,7 @@ stages:
       - src/hypertasr/data/augment.py
       - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
+      - src/hypertasr/devices.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
       - src/hypertasr/encoders/images.py
@@ -230,6 +231,7 @@ stages:
       - src/hypertasr/data/augment.py
       - src/hypertasr/data/bounds.py
       - src/hypertasr/data/dataset.py
+      - src/hypertasr/devices.py
       - src/hypertasr/encoders/__init__.py
       - src/hypertasr/encoders/backbone.py
       - src/hypertasr/encoders/images.py
@@ -273,6 +275,7 @@ stages:
         - src/hypertasr/data/augment.py
         - src/hypertasr/data/bounds.py
         - src/hypertasr/data/dataset.py
+        - src/hypertasr/devices.py
         - src/hypertasr/encoders/__init__.py
         - src/hypertasr/encoders/backbone.py
         - src/hypertasr/encoders/frozen.py
@@ -291,6 +294,7 @@ stages:
         - src/hypertasr/stage.py
         - src/hypertasr/train/__init__.py
         - src/hypertasr/train/checkpoint.py
+        - src/hypertasr/train/distributed.py
         - src/hypertasr/train/live.py
         - src/hypertasr/train/loop.py
         - src/hypertasr/train/optim.py
@@ -326,11 +330,15 @@ stages:
       - src/hypertasr/errors.py
       - src/hypertasr/eval/__init__.py
       - src/hypertasr/eval/checks.py
+      - src/hypertasr/eval/dispatch.py
       - src/hypertasr/eval/executor.py
       - src/hypertasr/eval/interface.py
+      - src/hypertasr/eval/local_backend.py
       - src/hypertasr/eval/maniskill_env.py
       - src/hypertasr/eval/metrics.py
       - src/hypertasr/eval/oracle.py
+      - src/hypertasr/eval/pool.py
+      - src/hypertasr/eval/ray_backend.py
       - src/hypertasr/eval/records.py
       - src/hypertasr/eval/runner.py
       - src/hypertasr/geometry.py
@@ -371,6 +379,7 @@ stages:
         - src/hypertasr/data/augment.py
         - src/hypertasr/data/bounds.py
         - src/hypertasr/data/dataset.py
+        - src/hypertasr/devices.py
         - src/hypertasr/encoders/__init__.py
         - src/hypertasr/encoders/backbone.py
         - src/hypertasr/encoders/frozen.py
@@ -380,11 +389,15 @@ stages:
         - src/hypertasr/errors.py
         - src/hypertasr/eval/__init__.py
         - src/hypertasr/eval/checks.py
+        - src/hypertasr/eval/dispatch.py
         - src/hypertasr/eval/executor.py
         - src/hypertasr/eval/interface.py
+        - src/hypertasr/eval/local_backend.py
         - src/hypertasr/eval/maniskill_env.py
         - src/hypertasr/eval/metrics.py
         - src/hypertasr/eval/policy_adapter.py
+        - src/hypertasr/eval/pool.py
+        - src/hypertasr/eval/ray_backend.py
         - src/hypertasr/eval/records.py
         - src/hypertasr/eval/runner.py
         - src/hypertasr/eval/seeds.py
@@ -435,6 +448,7 @@ stages:
         - src/hypertasr/data/augment.py
         - src/hypertasr/data/bounds.py
         - src/hypertasr/data/dataset.py
+        - src/hypertasr/devices.py
         - src/hypertasr/encoders/__init__.py
         - src/hypertasr/encoders/backbone.py
         - src/hypertasr/encoders/frozen.py
@@ -498,6 +512,7 @@ stages:
         - src/hypertasr/data/augment.py
         - src/hypertasr/data/bounds.py
         - src/hypertasr/data/dataset.py
+        - src/hypertasr/devices.py
         - src/hypertasr/encoders/__init__.py
         - src/hypertasr/encoders/backbone.py
         - src/hypertasr/encoders/frozen.py

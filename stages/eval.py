@@ -1,10 +1,11 @@
 """Stage eval@<variant>-<seed>: closed-loop evaluation of one trained policy.
 
 Every eval seed (`eval.seeds`) x every task (`tasks`) x `eval.episodes_per_task`
-episodes, each up to `eval.max_keyposes` keyposes, on `eval.workers` worker
-processes (results do not depend on the count).  Episode seeds come from
+episodes, each up to `eval.max_keyposes` keyposes, on `eval.workers` workers of
+`eval.backend` (local processes, or Ray actors at RAY_ADDRESS; results depend on neither).  Episode seeds come from
 (eval seed, task, episode) and stay below 1e6, disjoint from the demo seeds.
-Reads params `eval` (`eval.workers` changes no result, so the stage does not track it), `tasks`, `profile`, `model`, `scene_bounds`,
+Reads params `eval` (`eval.workers` and `eval.backend` change no result, so the stage does not
+track them), `device`, `tasks`, `profile`, `model`, `scene_bounds`,
 `keyposes.image_size`, `progress_encoder.latent_dim`, `demos.seed_start`; the trained run
 runs/train/<variant>-<seed>, the language table and the frozen encoders.  Writes
 runs/eval/<variant>-<seed>/ (episodes.csv, metrics.json, config.json, rollouts/) and

@@ -5,7 +5,7 @@ The oracle runs each demo on the demo's own seed, with a keypose budget of
 max(`eval.max_keyposes`, keyposes in that demo): a few demos need more keyposes than
 the policies' limit (pull_cube_tool's tool-pulling demos), and cutting their replay
 short would measure the limit, not the executor.  Reads params `eval.max_keyposes`,
-`eval.workers` (untracked: it changes no result), `tasks`, `profile`, `keyposes.image_size`; data/demos and data/keyposes.
+`eval.workers` and `eval.backend` (untracked: they change no result), `tasks`, `profile`, `keyposes.image_size`; data/demos and data/keyposes.
 Writes runs/oracle/ (episodes.csv, metrics.json, config.json) and runs/timing/oracle.csv.
 """
 

@@ -14,15 +14,17 @@ hashes of the data stages, so that a failure names the first differing file.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import platform
 from pathlib import Path
 
 import yaml
 
 from hypertasr.io.jsonfile import read_json, write_json
+
+# The platform class lives in io.platform (evaluation workers check it too); re-exported here.
+from hypertasr.io.platform import cpu_info, lock_hash
+from hypertasr.io.platform import platform_class as platform_class
 
 # Outputs that hold wall-clock measurements: not compared (their bytes change run to run).
 TIMING_PREFIXES = (
@@ -33,7 +35,6 @@ TIMING_PREFIXES = (
 )
 FILE_LEVEL_STAGES = ("demos@", "keyposes@", "val_demos@", "val_keyposes@")
 """Stages whose folders are also recorded file by file, to name the first differing file."""
-LOCK_FILE = "requirements.lock"
 
 
 def stage_hashes(lock_path: str | Path) -> dict[str, dict[str, str]]:
@@ -66,48 +67,6 @@ def file_hashes(repo: str | Path, stages: dict[str, dict[str, str]]) -> dict[str
                     files[f"{path}/{entry['relpath']}"] = entry["md5"]
         out[stage] = dict(sorted(files.items()))
     return out
-
-
-def cpu_info() -> dict[str, str]:
-    """The first processor's /proc/cpuinfo fields (empty where there is none)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return {}
-    info: dict[str, str] = {}
-    for line in text.splitlines():
-        if not line.strip():
-            break
-        key, _, value = line.partition(":")
-        info[key.strip()] = value.strip()
-    return info
-
-
-def cpu_flags() -> set[str]:
-    return set(cpu_info().get("flags", "").split())
-
-
-def platform_class() -> dict[str, str | int]:
-    """What must match for golden hashes to be comparable.
-
-    The stage commands pin torch to AVX2 kernels (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA), MKL to
-    one code path (MKL_CBWR), OpenBLAS to its Haswell kernels, numpy to its AVX2 loops, llvmpipe to
-    256-bit vectors and every thread count to 1. What no setting reaches are the approximate
-    reciprocal instructions (``rcpps``/``rsqrtps``) in PhysX's box-box contacts and in MKL's vector
-    maths behind torch's float unary ops: their bits differ between CPU vendors. So the class
-    carries the vendor, and x86-64 machines with AVX2 of one vendor are expected to agree whatever
-    their model. docs/determinism.md has the evidence for each pin.
-    """
-    isa = "avx2" if "avx2" in cpu_flags() else "pre-avx2"
-    return {"machine": platform.machine(), "isa": isa, "threads": 1,
-            "llvmpipe_vector_width": int(os.environ.get("LP_NATIVE_VECTOR_WIDTH", "256")),
-            "cpu_vendor": cpu_info().get("vendor_id", "unknown")}
-
-
-def lock_hash(root: str | Path) -> str:
-    """sha256 of the package lock (requirements.lock), or 'none' if there is none."""
-    p = Path(root) / LOCK_FILE
-    return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "none"
 
 
 def host_record(root: str | Path) -> dict[str, str]:

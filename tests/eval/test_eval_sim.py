@@ -26,8 +26,8 @@ def demos(tmp_path_factory):
 
 def test_worker_count_does_not_change_the_bytes(demos):
     from hypertasr.eval.oracle import OracleFactory, oracle_jobs
+    from hypertasr.eval.pool import run_jobs
     from hypertasr.eval.records import EPISODE_COLUMNS, csv_text, episode_rows
-    from hypertasr.eval.runner import run_jobs
 
     factory = OracleFactory.of({TASK: demos}, 64)
     jobs = oracle_jobs({TASK: demos}, 25)

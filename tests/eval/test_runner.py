@@ -7,8 +7,9 @@ import pytest
 from fake_factory import FakeFactory
 
 from hypertasr.config import EvalParams
+from hypertasr.eval.pool import run_jobs
 from hypertasr.eval.records import EPISODE_COLUMNS, csv_text, episode_rows, result_settings
-from hypertasr.eval.runner import EpisodeSpec, Job, run_jobs
+from hypertasr.eval.runner import EpisodeSpec, Job
 from hypertasr.eval.seeds import episode_seed
 
 TASKS = ("task_a", "task_b", "task_c")
@@ -36,7 +37,6 @@ def test_results_follow_the_job_order(serial):
 
 def test_two_workers_give_the_same_bytes(serial):
     parallel = run_jobs(jobs(), FakeFactory(), workers=2)
-    assert csv_bytes(run_jobs(jobs(), FakeFactory(), workers=2, chunksize=2)) == csv_bytes(serial)
     assert csv_bytes(parallel) == csv_bytes(serial)
     for a, b in zip(serial, parallel, strict=True):
         for ka in ("first_success", "first_failure"):

@@ -1,8 +1,25 @@
-"""`python -m hypertasr.bench [data|stages|solvers|models|eval|all]`."""
+"""`python -m hypertasr.bench [data|stages|solvers|models|eval|all]`.
+
+It runs under the stage commands' pins (dvc.yaml `vars: pins`: thread counts, ISA caps,
+llvmpipe's vector width), as the stages do: started without them, it restarts itself with them."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
+from pathlib import Path
+
+
+def _under_stage_pins() -> None:
+    """Re-exec this benchmark with the stage pins unless they are already set."""
+    from hypertasr.io.platform import PROJECT_ROOT, read_stage_pins
+
+    pins = read_stage_pins(Path(PROJECT_ROOT) / "dvc.yaml")
+    if any(os.environ.get(k) != v for k, v in pins.items()):
+        print(f"[bench] restarting under the stage pins: {' '.join(f'{k}={v!r}' for k, v in pins.items())}",
+              flush=True)
+        os.execve(sys.executable, [sys.executable, "-m", "hypertasr.bench", *sys.argv[1:]], {**os.environ, **pins})
 
 
 def main() -> None:
@@ -11,19 +28,24 @@ def main() -> None:
                    help="data: throughput and recording overhead; stages: timed dvc repro of the data "
                         "stages (toy and default) and the no-op repro; solvers: solver success over "
                         "50 seeds per task; models: seconds per 1k training steps, parameters and peak "
-                        "memory of every trained variant at params.yaml's settings; eval: episodes/s at 1 and 2 "
-                        "workers with the trained runs/train/3dda_hypertasr-0, the split of episode time, "
-                        "the default evaluation budget, and oracle planning+simulation vs the bare solver")
+                        "memory of every trained variant at params.yaml's settings; eval: episodes/s of persistent "
+                        "pools of 1 and 2 local workers and 2 Ray workers (a local 2-node cluster; under the "
+                        "stage pins only) with a trained run (--run), the split of episode time, the default "
+                        "evaluation budget, and oracle planning+simulation vs the bare solver")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats for medians (default 3; models: 5 timed rounds)")
     p.add_argument("--threads", type=int, default=None,
                    help="models: torch threads (default params train.num_threads)")
     p.add_argument("--warmup", type=int, default=2, help="models: untimed warm-up rounds")
-    p.add_argument("--params", default="params.yaml", help="models: params file to read")
+    p.add_argument("--params", default="params.yaml", help="models, eval: params file to read")
+    p.add_argument("--run", default="3dda_hypertasr-0", metavar="VARIANT-SEED",
+                   help="eval: the trained run under runs/train/ (one of train_runs.runs)")
+    p.add_argument("--episodes", type=int, default=2, help="eval: episodes per task in a round")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="models: override a params key for this benchmark only (repeatable), "
                         "e.g. --set model.voxel_size=20; the params file is not changed")
     args = p.parse_args()
+    _under_stage_pins()
 
     # Each benchmark imports its own stack (simulator, models) only when it is asked for.
     if args.what in ("data", "solvers", "stages", "all"):
@@ -44,7 +66,8 @@ def main() -> None:
     if args.what in ("eval", "all"):
         from hypertasr.bench import eval as eval_bench
 
-        eval_bench.bench_eval(repeats=args.repeats or 3, params_path=args.params)
+        eval_bench.bench_eval(repeats=args.repeats or 3, params_path=args.params, run=args.run,
+                              episodes=args.episodes)
         eval_bench.bench_executor_vs_solver()
 
 

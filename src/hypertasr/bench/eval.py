@@ -1,22 +1,24 @@
-"""Evaluation benchmarks: episodes per second at 1 and 2 workers, the split of an episode's
-time, the default profile's evaluation budget, and the executor's cost against the bare
-demo solver."""
+"""Evaluation benchmarks: episodes per second of persistent pools of 1 and 2 local workers and
+of 2 Ray workers (a local 2-node cluster) on the same jobs, the split of an episode's time, the
+default profile's evaluation budget, and the executor's cost against the bare demo solver."""
 
 from __future__ import annotations
 
+import contextlib
 import os
-import resource
 import statistics
 import time
 from pathlib import Path
 
 from hypertasr.bench.timing import fmt, median
 from hypertasr.config import load_params
+from hypertasr.errors import InputError
 from hypertasr.eval.checks import check_eval_inputs, with_eval_overrides
 from hypertasr.eval.oracle import OracleFactory, load_demo_keyposes, oracle_jobs
 from hypertasr.eval.policy_adapter import TrainedPolicyFactory
-from hypertasr.eval.runner import run_jobs
+from hypertasr.eval.pool import WorkerPool, run_jobs
 from hypertasr.eval.seeds import eval_jobs
+from hypertasr.io.platform import read_stage_pins
 from hypertasr.sim.make import make_env
 from hypertasr.sim.solvers import run_solver
 
@@ -34,62 +36,85 @@ def _phase_split(results) -> str:
             f"{parts}; other {(wall - sum(tot.values())) / len(eps):.3f} s")
 
 
-def bench_eval(repeats: int = 3, params_path: str = "params.yaml", variant: str = "3dda_hypertasr",
-               train_seed: int = 0, episodes: int = 2) -> None:
+POOLS = (("local", 1), ("local", 2), ("ray", 2))
+"""(backend, workers) of the pools measured side by side; Ray on a local cluster of 2 nodes x 1 CPU."""
+
+
+def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3dda_hypertasr-0",
+               episodes: int = 2) -> None:
     params = load_params(params_path)
-    run_dir = Path("runs/train") / f"{variant}-{train_seed}"
+    if run not in params.train_runs.runs:
+        raise InputError(f"run '{run}' is not in train_runs.runs of {params_path}")
+    spec = params.train_runs.runs[run]
+    run_dir = Path("runs/train") / run
     tasks = [t for t in BENCH_TASKS if t in params.tasks]
     check_eval_inputs(params, run_dir, "data/language", "data/encoders", tasks)
     bench_params = with_eval_overrides(params, seeds=[0], episodes_per_task=episodes)
     jobs = eval_jobs(bench_params.eval, tasks)
     n = sum(len(j.episodes) for j in jobs)
-    factory = TrainedPolicyFactory(bench_params, variant, str(run_dir), "data/encoders", "data/language")
-    print(f"== eval throughput: {variant}-{train_seed}, {len(tasks)} tasks x {episodes} episodes = {n} episodes "
-          f"per round (eval seed 0), workers 1 and 2 alternating, {repeats} rounds; each round starts its "
-          f"workers, loads the policy and builds the simulators, as the stage does")
+    factory = TrainedPolicyFactory(bench_params, spec.variant, str(run_dir), "data/encoders", "data/language")
+    unpinned = sorted(k for k, v in read_stage_pins("dvc.yaml").items() if os.environ.get(k) != v)
+    pools = [p for p in POOLS if p[0] == "local" or not unpinned]
+    names = {p: f"{p[0]} x{p[1]}" for p in pools}
+    print(f"== eval throughput: {run}, {len(tasks)} tasks x {episodes} episodes = {n} episodes per round (eval "
+          f"seed 0); pools {', '.join(names.values())} (ray: a local cluster of 2 nodes x 1 CPU) open once and "
+          f"keep their workers, as a stage does; a warm-up round each, then {repeats} rounds alternating")
+    if unpinned:
+        print(f"ray: skipped: its workers refuse a driver that is not under the stage pins (not set as in "
+              f"dvc.yaml: {', '.join(unpinned)}); run `env <the pins of dvc.yaml> python -m hypertasr.bench eval`")
 
-    times: dict[int, list[float]] = {1: [], 2: []}
-    cpu: dict[int, list[float]] = {1: [], 2: []}
+    times: dict[tuple, list[float]] = {p: [] for p in pools}
+    start: dict[tuple, float] = {}
     last = {}
-    for _ in range(repeats):
-        for w in (1, 2):
-            t, c = time.perf_counter(), _cpu_seconds()
-            last[w] = run_jobs(jobs, factory, w)
-            times[w].append(time.perf_counter() - t)
-            cpu[w].append(_cpu_seconds() - c)
-    for w in (1, 2):
-        print(f"workers={w}: {n / median(times[w]):.3f} episodes/s ({fmt(times[w])} per {n} episodes); "
-              f"CPU {median(cpu[w]) / n:.2f} s/episode (all processes)")
-    print(f"speed-up 2 vs 1 workers: x{median(times[1]) / median(times[2]):.2f}; load average now "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other processes slow the wall times)")
-    print(f"episode time split (workers=1, last round): {_phase_split(last[1])}")
+    with contextlib.ExitStack() as stack:
+        if not unpinned:
+            from hypertasr.eval.ray_backend import local_cluster
+
+            stack.enter_context(local_cluster(2))
+        opened = {}
+        for p in pools:
+            t = time.perf_counter()
+            opened[p] = stack.enter_context(WorkerPool(factory, p[1], p[0]))
+            opened[p].run(jobs)
+            start[p] = time.perf_counter() - t
+        for _ in range(repeats):
+            for p in pools:
+                t = time.perf_counter()
+                last[p] = opened[p].run(jobs)
+                times[p].append(time.perf_counter() - t)
+    base = ("local", 2)
+    for p in pools:
+        ep_cpu = [c for jr in last[p] for c in jr.cpu_times]
+        over = f"; x{median(times[p]) / median(times[base]):.2f} the time of local x2" if p[0] == "ray" else ""
+        print(f"{names[p]}: {n / median(times[p]):.3f} episodes/s ({fmt(times[p])} per {n} episodes); opening "
+              f"and warm-up round {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
+              f"s/episode (in the workers){over}")
+    load = os.getloadavg()
+    print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[base]):.2f}; load average "
+          f"now {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1/5/15 min) on {os.cpu_count()} cores (other "
+          f"processes slow the wall times)")
+    print(f"episode time split (local x1, last round): {_phase_split(last[('local', 1)])}")
 
     # The default profile's budget: every training run x eval seed x task x episode, at the
-    # measured 2-worker throughput (this sample's tasks stand in for the suite).
+    # measured 2-worker cost (this sample's tasks stand in for the suite).
     ev = params.eval
     total = len(params.train_runs.runs) * len(ev.seeds) * len(params.tasks) * ev.episodes_per_task
     # CPU seconds do not grow with other processes' load as wall seconds do: an episode's own CPU
-    # time (in its worker) and a stage's fixed start-up (interpreter, simulator, policy), spread
-    # over 2 cores.
-    ep_cpu = [c for jr in last[2] for c in jr.cpu_times]
-    kps = sum(r.keyposes_used for jr in last[2] for r in jr.results)
+    # time (in its worker), spread over 2 cores, and a stage's fixed start-up (the 2-worker pool's
+    # opening and warm-up round less a steady round: processes, policy loads, first simulators).
+    ep_cpu = [c for jr in last[base] for c in jr.cpu_times]
+    kps = sum(r.keyposes_used for jr in last[base] for r in jr.results)
     per_ep = statistics.fmean(ep_cpu)
     per_kp = sum(ep_cpu) / kps
-    startup = max(0.0, median(cpu[2]) - sum(ep_cpu))
+    startup = max(0.0, start[base] - median(times[base]))
     stages = len(params.train_runs.runs)
-    est = stages * startup / 2 + total * per_ep / 2
-    worst = stages * startup / 2 + total * per_kp * ev.max_keyposes / 2
+    est = stages * startup + total * per_ep / 2
+    worst = stages * startup + total * per_kp * ev.max_keyposes / 2
     print(f"budget ({params.profile}): {stages} eval stages x {len(ev.seeds)} eval seeds x {len(params.tasks)} tasks x "
           f"{ev.episodes_per_task} episodes = {total} episodes; CPU {per_ep:.2f} s/episode ({kps / len(ep_cpu):.1f} "
-          f"keyposes, {per_kp:.2f} s/keypose), start-up {startup:.0f} CPU s/stage; on 2 idle cores "
+          f"keyposes, {per_kp:.2f} s/keypose), start-up {startup:.0f} s/stage (wall); on 2 idle cores "
           f"{est / 60:.0f} min at this policy's episode length, {worst / 60:.0f} min if every episode used "
-          f"{ev.max_keyposes} keyposes (limit 120 min; measured wall here: {total * median(times[2]) / n / 60:.0f} min)")
-
-
-def _cpu_seconds() -> float:
-    """User + system CPU seconds of this process and its finished children (the pool's workers)."""
-    s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
+          f"{ev.max_keyposes} keyposes (limit 120 min; measured wall here: {total * median(times[base]) / n / 60:.0f} min)")
 
 
 def _solver_seconds(env, task: str, demos: list[dict], rebuild: bool) -> float:

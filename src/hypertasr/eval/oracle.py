@@ -23,7 +23,8 @@ import numpy as np
 
 from hypertasr.eval.interface import SIM_ERROR, EvalEnv, Keypose, Observation
 from hypertasr.eval.maniskill_env import ManiSkillEvalEnv, MotionParams
-from hypertasr.eval.runner import EpisodeSpec, Factory, Job, JobResult, run_jobs
+from hypertasr.eval.pool import run_jobs
+from hypertasr.eval.runner import EpisodeSpec, Factory, Job, JobResult
 from hypertasr.io.jsonfile import read_json
 
 log = logging.getLogger(__name__)
@@ -130,10 +131,11 @@ def check_variations(results: Sequence[JobResult], demos: Demos) -> None:
                                  f"the demo's scene")
 
 
-def replay_demos(demos: Demos, factory: Factory, max_keyposes: int, workers: int = 1) -> list[JobResult]:
+def replay_demos(demos: Demos, factory: Factory, max_keyposes: int, workers: int = 1,
+                 backend: str = "local") -> list[JobResult]:
     """Replay every demo of ``demos`` (task -> demos) with ``factory``'s environments on ``workers``
-    workers; results in canonical order (task, then demo)."""
+    workers of ``backend``; results in canonical order (task, then demo)."""
     jobs = oracle_jobs(demos, max_keyposes)
-    results = run_jobs(jobs, factory, workers, chunksize=max(1, len(jobs) // max(1, len(demos))))
+    results = run_jobs(jobs, factory, workers, backend)
     check_variations(results, demos)
     return results

@@ -29,9 +29,9 @@ KEYPOSE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "open", "ignore_collis
 
 
 def result_settings(ev: EvalParams) -> dict:
-    """The eval settings results depend on: not ``workers``, so that the output folder's bytes
-    (and DVC hash) are the same for any number of workers."""
-    return {k: v for k, v in to_dict(ev).items() if k != "workers"}
+    """The eval settings results depend on: not ``workers`` or ``backend``, so that the output
+    folder's bytes (and DVC hash) are the same for any number of workers on any backend."""
+    return {k: v for k, v in to_dict(ev).items() if k not in ("workers", "backend")}
 
 
 def episode_rows(results: Sequence[JobResult], variant: str, train_seed: int | None) -> list[dict]:

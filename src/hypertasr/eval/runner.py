@@ -1,15 +1,15 @@
-"""Many episodes over a pool of workers, with results that do not depend on the pool.
+"""The work of an evaluation and one worker's code: jobs of episodes, and what comes back.
 
 The work is a list of :class:`Job` (one task, a block of episodes run in
 order).  A :class:`Factory` (picklable; it travels to every worker) builds a
-worker's environment for a task and the policy of an episode.  Each worker
-keeps one environment (rebuilt when its next job is another task) and the
-factory's cached state (e.g. the loaded model).  An episode depends only on
-its task, seed and policy: the environment rebuilds its PhysX scene and
-reseeds the planners on every reset, the policy adapter reseeds torch.  So
-which worker ran an episode, and what it ran before, does not matter; results
-come back in the canonical job order whatever order they finish in, and
-``workers=1`` runs in this process with the same code.
+worker's environment for a task and the policy of an episode.  A
+:class:`Worker` keeps one environment (rebuilt when its next job is another
+task) and the factory's cached state (e.g. the loaded model).  An episode
+depends only on its task, seed and policy: the environment rebuilds its PhysX
+scene and reseeds the planners on every reset, the policy adapter reseeds
+torch.  So which worker ran an episode, and what it ran before, does not
+matter: ``eval.pool`` spreads the episodes over its workers (this process,
+local processes or Ray actors) and gives the results back in canonical order.
 
 Per job, the worker keeps the observed RGB frames and the keyposes of the
 first successful and the first failed episode (the rollouts the report
@@ -19,7 +19,6 @@ shows); the caller picks the first of each over a task's jobs.
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -105,7 +104,7 @@ class _Recorder:
         return Rollout(np.stack(self.frames), np.stack(self.keyposes).astype(np.float64))
 
 
-class _Worker:
+class Worker:
     """One worker's state: the factory, and the environment of the task it ran last."""
 
     def __init__(self, factory: Factory):
@@ -139,46 +138,12 @@ class _Worker:
         self.env, self.task = None, None
 
 
-_WORKER: _Worker | None = None
-
-
-def _init_worker(factory: Factory) -> None:
-    global _WORKER
+def worker_setup(own_process: bool = True) -> None:
+    """What a worker sets before its first job: one torch thread (as the stage pins); in a process
+    of its own, also log lines that name the process."""
     torch.set_num_threads(1)
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s[%(process)d]: %(message)s")
-    _WORKER = _Worker(factory)
-
-
-def _run_job(indexed: tuple[int, Job]) -> tuple[int, JobResult]:
-    i, job = indexed
-    assert _WORKER is not None
-    return i, _WORKER.run(job)
-
-
-def run_jobs(jobs: Sequence[Job], factory: Factory, workers: int = 1, chunksize: int = 1) -> list[JobResult]:
-    """Run ``jobs``; the results are in the order of ``jobs`` for any ``workers``.
-
-    ``chunksize`` consecutive jobs go to one worker at a time: with the jobs of a task
-    consecutive and ``chunksize`` their number, each worker builds each task's simulator
-    (seconds) once instead of once per job.  It changes who runs a job, never a result."""
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    jobs = list(jobs)
-    if workers == 1 or len(jobs) <= 1:
-        torch.set_num_threads(1)
-        w = _Worker(factory)
-        try:
-            return [w.run(j) for j in jobs]
-        finally:
-            w.close()
-    out: list[JobResult | None] = [None] * len(jobs)
-    # 'spawn': a fresh interpreter per worker, no forked SAPIEN/Vulkan or torch thread state.
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(factory,),
-                  maxtasksperchild=None) as pool:
-        for i, res in pool.imap_unordered(_run_job, list(enumerate(jobs)), chunksize=max(1, chunksize)):
-            out[i] = res
-    return out  # type: ignore[return-value]
+    if own_process:
+        logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s[%(process)d]: %(message)s")
 
 
 def iter_results(job_results: Sequence[JobResult]) -> Iterator[tuple[Job, EpisodeSpec, EpisodeResult]]:

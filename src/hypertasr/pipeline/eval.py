@@ -1,8 +1,9 @@
 """Body of the ``eval@<variant>-<seed>`` stage.
 
 Every episode runs through the executor (``eval.executor.run_episode``) on
-``eval.workers`` worker processes (``eval.runner``).  The output folder holds
-only what is a function of params and data (``eval.records``): ``episodes.csv``,
+``eval.workers`` workers of ``eval.backend`` (``eval.pool``: local processes or Ray
+actors; the bytes do not depend on either).  The output folder holds only what is a
+function of params and data (``eval.records``): ``episodes.csv``,
 ``metrics.json`` (``eval.metrics``), ``config.json`` (the resolved settings) and
 ``rollouts/<task>_{success,failure}/`` of the first successful and the first
 failed episode of each task.  Wall and phase times go to ``runs/timing/``.
@@ -17,9 +18,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hypertasr.config.params import Params
+from hypertasr.devices import describe, resolve_device
 from hypertasr.eval.checks import check_eval_inputs, with_eval_overrides
 from hypertasr.eval.metrics import summarise
 from hypertasr.eval.policy_adapter import TrainedPolicyFactory
+from hypertasr.eval.pool import run_jobs
 from hypertasr.eval.records import (
     EPISODE_COLUMNS,
     episode_rows,
@@ -28,7 +31,6 @@ from hypertasr.eval.records import (
     write_rollouts,
     write_timing,
 )
-from hypertasr.eval.runner import run_jobs
 from hypertasr.eval.seeds import eval_jobs
 from hypertasr.io.jsonfile import write_json
 
@@ -42,16 +44,16 @@ def run_eval(params: Params, variant: str, seed: int, run_dir: str | Path, out_d
     """Evaluate the trained run ``run_dir`` of ``variant`` (train seed ``seed``); returns metrics.
 
     ``tasks`` (a subset of params ``tasks``) and ``eval_overrides`` (``seeds``,
-    ``episodes_per_task``, ``max_keyposes``, ``workers``) are for experiments from Python.
+    ``episodes_per_task``, ``max_keyposes``, ``workers``, ``backend``) are for experiments from Python.
     """
     params = with_eval_overrides(params, **eval_overrides)
     tasks = check_eval_inputs(params, run_dir, language_dir, encoders_root, tasks)
     ev = params.eval
     factory = TrainedPolicyFactory(params, variant, str(run_dir), str(encoders_root), str(language_dir))
     jobs = eval_jobs(ev, tasks)
-    log.info("eval %s-%d: %d tasks x %d seeds x %d episodes on %d workers", variant, seed, len(tasks),
-             len(ev.seeds), ev.episodes_per_task, ev.workers)
-    results = run_jobs(jobs, factory, ev.workers, chunksize=len(ev.seeds))
+    log.info("eval %s-%d: %d tasks x %d seeds x %d episodes on %d %s workers", variant, seed, len(tasks),
+             len(ev.seeds), ev.episodes_per_task, ev.workers, ev.backend)
+    results = run_jobs(jobs, factory, ev.workers, ev.backend)
 
     out_dir = Path(out_dir)
     if out_dir.exists():
@@ -66,6 +68,7 @@ def run_eval(params: Params, variant: str, seed: int, run_dir: str | Path, out_d
     write_json(out_dir / "metrics.json", metrics)
     write_json(out_dir / "config.json", {"variant": variant, "train_seed": int(seed), "profile": params.profile,
                                          "tasks": tasks, "eval": result_settings(ev), "run_dir": str(run_dir),
+                                         "device": describe(resolve_device(params.device)),
                                          "checkpoint_fingerprint": (Path(run_dir) / "fingerprint.txt").read_text().strip(),
                                          "image_size": params.keyposes.image_size})
     write_rollouts(out_dir / "rollouts", results, tasks)

@@ -35,7 +35,8 @@ def run_oracle(params: Params, out_dir: str | Path, timing_path: str | Path, *,
                 raise InputError(f"task '{t}': {Path(root) / t} is missing (run the demos and keyposes stages)")
         demos[t] = load_demo_keyposes(Path(keyposes_root) / t, Path(demos_root) / t)[:episodes]
     ev = params.eval
-    results = replay_demos(demos, OracleFactory.of(demos, params.keyposes.image_size), ev.max_keyposes, ev.workers)
+    results = replay_demos(demos, OracleFactory.of(demos, params.keyposes.image_size), ev.max_keyposes, ev.workers,
+                           ev.backend)
 
     out_dir = Path(out_dir)
     if out_dir.exists():
