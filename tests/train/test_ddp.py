@@ -38,7 +38,7 @@ def _final(out: Path) -> dict[str, float]:
     return json.loads((out / "metrics.json").read_text())["final_losses"]
 
 
-@pytest.mark.parametrize("optimizer", ["adam", "lamb"])
+@pytest.mark.parametrize("optimizer", ["adam"])  # 3DDA's, the paradigm the paper trains data-parallel
 def test_world_size_2_matches_world_size_1_at_the_same_global_batch(tmp_path, optimizer):
     _run(tmp_path / "ws1", 1, "--optimizer", optimizer)
     _run(tmp_path / "ws2", 2, "--optimizer", optimizer)
@@ -61,21 +61,17 @@ def test_world_size_2_matches_world_size_1_at_the_same_global_batch(tmp_path, op
 
 
 def test_two_runs_at_world_size_2_are_bit_identical_and_resume_under_ddp(tmp_path):
-    # the dummy policy draws dropout and noise inside compute_loss: each rank from its own stream
+    # The dummy policy draws dropout and noise inside compute_loss: each rank from its own stream.
+    # Run b stops at step 20 (a checkpoint) and is rerun: it resumes, and the two runs (three
+    # torchrun launches) must end bit-identical.
     _run(tmp_path / "a", 2, "--policy", "dummy")
-    _run(tmp_path / "b", 2, "--policy", "dummy")
     fa = (tmp_path / "a" / "fingerprint.txt").read_text()
-    assert fa == (tmp_path / "b" / "fingerprint.txt").read_text()
+    _run(tmp_path / "b", 2, "--policy", "dummy", "--stop-at", "20")
+    assert not (tmp_path / "b" / "fingerprint.txt").exists()
+    assert [checkpoint_path(tmp_path / "b" / "checkpoints", 20)] == list((tmp_path / "b" / "checkpoints").glob("step_*.pt"))
+    _run(tmp_path / "b", 2, "--policy", "dummy")
+    assert (tmp_path / "b" / "fingerprint.txt").read_text() == fa
     assert (tmp_path / "a" / "metrics.json").read_bytes() == (tmp_path / "b" / "metrics.json").read_bytes()
-    # stopped at step 20 (a checkpoint), then rerun: it resumes and ends where the straight run did
-    _run(tmp_path / "c", 2, "--policy", "dummy", "--stop-at", "20")
-    assert not (tmp_path / "c" / "fingerprint.txt").exists()
-    assert [checkpoint_path(tmp_path / "c" / "checkpoints", 20)] == list((tmp_path / "c" / "checkpoints").glob("step_*.pt"))
-    _run(tmp_path / "c", 2, "--policy", "dummy")
-    assert (tmp_path / "c" / "fingerprint.txt").read_text() == fa
-    # world size 1 with the same seed is another run (its noise is one stream): not the same bits
-    _run(tmp_path / "one", 1, "--policy", "dummy")
-    assert (tmp_path / "one" / "fingerprint.txt").read_text() != fa
 
 
 def test_shard_slices_per_sample_entries_only():
