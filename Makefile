@@ -21,9 +21,10 @@ repro: profile
 doctor: setup
 	@$(BIN)/python -m hypertasr doctor
 
+# The toy-pipeline hash check runs beside the rest of the suite, on the other core (scripts/test.sh)
 test: setup
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/python -m pytest -q -p no:cacheprovider tests
+	@PYTHON=$(BIN)/python bash scripts/test.sh
 
 test-fast: setup
 	$(BIN)/python -m pytest -q -p no:cacheprovider -m "not sim and not e2e" tests

@@ -40,7 +40,9 @@ def main() -> None:
     p.add_argument("--params", default="params.yaml", help="models, eval: params file to read")
     p.add_argument("--run", default="3dda_hypertasr-0", metavar="VARIANT-SEED",
                    help="eval: the trained run under runs/train/ (one of train_runs.runs)")
-    p.add_argument("--episodes", type=int, default=2, help="eval: episodes per task in a round")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="eval: episodes per task in a round (default: an eval stage's, eval seeds x "
+                        "episodes_per_task)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="models: override a params key for this benchmark only (repeatable), "
                         "e.g. --set model.voxel_size=20; the params file is not changed")

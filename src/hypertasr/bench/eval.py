@@ -41,7 +41,12 @@ POOLS = (("local", 1), ("local", 2), ("ray", 2))
 
 
 def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3dda_hypertasr-0",
-               episodes: int = 2) -> None:
+               episodes: int | None = None) -> None:
+    """Episodes per second of each pool of :data:`POOLS` on the same round of jobs: ``episodes`` per
+    task of :data:`BENCH_TASKS` (default: an eval stage's episodes per task, eval seeds x
+    episodes_per_task, so a round switches simulators as often per episode as a stage does).  Each
+    pool opens once and warms up on one episode per task (worker processes, policy loads, the first
+    simulators), then the pools take turns, ``repeats`` rounds each."""
     params = load_params(params_path)
     if run not in params.train_runs.runs:
         raise InputError(f"run '{run}' is not in train_runs.runs of {params_path}")
@@ -49,8 +54,11 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     run_dir = Path("runs/train") / run
     tasks = [t for t in BENCH_TASKS if t in params.tasks]
     check_eval_inputs(params, run_dir, "data/language", "data/encoders", tasks)
+    if episodes is None:
+        episodes = len(params.eval.seeds) * params.eval.episodes_per_task
     bench_params = with_eval_overrides(params, seeds=[0], episodes_per_task=episodes)
     jobs = eval_jobs(bench_params.eval, tasks)
+    warm = eval_jobs(with_eval_overrides(params, seeds=[0], episodes_per_task=1).eval, tasks)
     n = sum(len(j.episodes) for j in jobs)
     factory = TrainedPolicyFactory(bench_params, spec.variant, str(run_dir), "data/encoders", "data/language")
     unpinned = sorted(k for k, v in read_stage_pins("dvc.yaml").items() if os.environ.get(k) != v)
@@ -58,7 +66,8 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     names = {p: f"{p[0]} x{p[1]}" for p in pools}
     print(f"== eval throughput: {run}, {len(tasks)} tasks x {episodes} episodes = {n} episodes per round (eval "
           f"seed 0); pools {', '.join(names.values())} (ray: a local cluster of 2 nodes x 1 CPU) open once and "
-          f"keep their workers, as a stage does; a warm-up round each, then {repeats} rounds alternating")
+          f"keep their workers, as a stage does; a warm-up round of 1 episode per task each, then {repeats} "
+          f"rounds alternating")
     if unpinned:
         print(f"ray: skipped: its workers refuse a driver that is not under the stage pins (not set as in "
               f"dvc.yaml: {', '.join(unpinned)}); run `env <the pins of dvc.yaml> python -m hypertasr.bench eval`")
@@ -75,7 +84,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
         for p in pools:
             t = time.perf_counter()
             opened[p] = stack.enter_context(WorkerPool(factory, p[1], p[0]))
-            opened[p].run(jobs)
+            opened[p].run(warm)
             start[p] = time.perf_counter() - t
         for _ in range(repeats):
             for p in pools:
@@ -87,10 +96,12 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
         ep_cpu = [c for jr in last[p] for c in jr.cpu_times]
         over = f"; x{median(times[p]) / median(times[base]):.2f} the time of local x2" if p[0] == "ray" else ""
         print(f"{names[p]}: {n / median(times[p]):.3f} episodes/s ({fmt(times[p])} per {n} episodes); opening "
-              f"and warm-up round {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
+              f"and warm-up round ({len(warm)} episodes) {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
               f"s/episode (in the workers){over}")
     load = os.getloadavg()
-    print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[base]):.2f}; load average "
+    pairs = [a / b for a, b in zip(times[("local", 1)], times[base], strict=True)]
+    print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[base]):.2f} (round by "
+          f"round: {', '.join(f'x{r:.2f}' for r in pairs)}); load average "
           f"now {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1/5/15 min) on {os.cpu_count()} cores (other "
           f"processes slow the wall times)")
     print(f"episode time split (local x1, last round): {_phase_split(last[('local', 1)])}")
@@ -101,12 +112,13 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     total = len(params.train_runs.runs) * len(ev.seeds) * len(params.tasks) * ev.episodes_per_task
     # CPU seconds do not grow with other processes' load as wall seconds do: an episode's own CPU
     # time (in its worker), spread over 2 cores, and a stage's fixed start-up (the 2-worker pool's
-    # opening and warm-up round less a steady round: processes, policy loads, first simulators).
+    # opening and warm-up round less the steady cost of its episodes: processes, policy loads, first
+    # simulators).
     ep_cpu = [c for jr in last[base] for c in jr.cpu_times]
     kps = sum(r.keyposes_used for jr in last[base] for r in jr.results)
     per_ep = statistics.fmean(ep_cpu)
     per_kp = sum(ep_cpu) / kps
-    startup = max(0.0, start[base] - median(times[base]))
+    startup = max(0.0, start[base] - median(times[base]) * len(warm) / n)
     stages = len(params.train_runs.runs)
     est = stages * startup + total * per_ep / 2
     worst = stages * startup + total * per_kp * ev.max_keyposes / 2
@@ -114,7 +126,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
           f"{ev.episodes_per_task} episodes = {total} episodes; CPU {per_ep:.2f} s/episode ({kps / len(ep_cpu):.1f} "
           f"keyposes, {per_kp:.2f} s/keypose), start-up {startup:.0f} s/stage (wall); on 2 idle cores "
           f"{est / 60:.0f} min at this policy's episode length, {worst / 60:.0f} min if every episode used "
-          f"{ev.max_keyposes} keyposes (limit 120 min; measured wall here: {total * median(times[base]) / n / 60:.0f} min)")
+          f"{ev.max_keyposes} keyposes (budget 90 min; measured wall here: {total * median(times[base]) / n / 60:.0f} min)")
 
 
 def _solver_seconds(env, task: str, demos: list[dict], rebuild: bool) -> float:
