@@ -60,6 +60,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     jobs = eval_jobs(bench_params.eval, tasks)
     warm = eval_jobs(with_eval_overrides(params, seeds=[0], episodes_per_task=1).eval, tasks)
     n = sum(len(j.episodes) for j in jobs)
+    n_warm = sum(len(j.episodes) for j in warm)
     factory = TrainedPolicyFactory(bench_params, spec.variant, str(run_dir), "data/encoders", "data/language")
     unpinned = sorted(k for k, v in read_stage_pins("dvc.yaml").items() if os.environ.get(k) != v)
     pools = [p for p in POOLS if p[0] == "local" or not unpinned]
@@ -96,7 +97,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
         ep_cpu = [c for jr in last[p] for c in jr.cpu_times]
         over = f"; x{median(times[p]) / median(times[base]):.2f} the time of local x2" if p[0] == "ray" else ""
         print(f"{names[p]}: {n / median(times[p]):.3f} episodes/s ({fmt(times[p])} per {n} episodes); opening "
-              f"and warm-up round ({len(warm)} episodes) {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
+              f"and warm-up round ({n_warm} episodes) {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
               f"s/episode (in the workers){over}")
     load = os.getloadavg()
     pairs = [a / b for a, b in zip(times[("local", 1)], times[base], strict=True)]
@@ -118,7 +119,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     kps = sum(r.keyposes_used for jr in last[base] for r in jr.results)
     per_ep = statistics.fmean(ep_cpu)
     per_kp = sum(ep_cpu) / kps
-    startup = max(0.0, start[base] - median(times[base]) * len(warm) / n)
+    startup = max(0.0, start[base] - median(times[base]) * n_warm / n)
     stages = len(params.train_runs.runs)
     est = stages * startup + total * per_ep / 2
     worst = stages * startup + total * per_kp * ev.max_keyposes / 2
