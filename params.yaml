@@ -88,6 +88,7 @@ model:
   diffusion_timesteps: 100
   sampling_steps: 10
   diffusion_prediction: sample
+  pc_position: pointer
   voxel_adapter_width: 8
   hypernet_steps: 8
   hypernet_rank: 8

@@ -20,6 +20,7 @@ model:
   pc_dim: 120
   pc_heads: 4
   diffusion_prediction: epsilon   # 3DDA predicts the noise
+  pc_position: absolute           # 3DDA denoises the normalised world position
 train:
   steps: 200000
   batch_size: 1

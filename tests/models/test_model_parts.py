@@ -178,3 +178,57 @@ def test_point_cloud_positions_are_relative_to_the_gripper(tiny_cfg, tiny_backbo
     torch.manual_seed(0)
     absolute = build_policy(get_variant("3dda"), dataclasses.replace(tiny_cfg, pc_position="absolute"), tiny_backbone)
     assert not torch.allclose(absolute._action_pos(target + 0.05, grip + 0.05), absolute._action_pos(target, grip))
+
+
+def _pointer_policy(tiny_cfg, tiny_backbone):
+    import dataclasses
+
+    cfg = dataclasses.replace(tiny_cfg, pc_position="pointer", diffusion_prediction="sample")
+    torch.manual_seed(0)
+    return build_policy(get_variant("3dda"), cfg, backbone=tiny_backbone)
+
+
+def test_pointer_position_is_a_choice_among_the_scene_points(tiny_cfg, tiny_backbone, tiny_batch):
+    """With its offset zeroed, the pointer's clean position is a weighted mean of the context tokens'
+    positions: inside their bounding box, wherever the noisy action put the query."""
+    policy = _pointer_policy(tiny_cfg, tiny_backbone)
+    with torch.no_grad():
+        last = policy.pos_head[-1]
+        last.weight.zero_()
+        last.bias.zero_()
+    c = policy._context(tiny_batch)
+    far = torch.full((2, 9), 5.0)  # a noisy action far outside the workspace
+    out, logits = policy._denoise(far, torch.full((2,), 99), c)
+    world = policy._world_pos(out[:, :3], c["grip_pos"][:, 0])
+    lo = c["pos"].masked_fill(~c["mask"][..., None], float("inf")).amin(1)
+    hi = c["pos"].masked_fill(~c["mask"][..., None], float("-inf")).amax(1)
+    assert ((world >= lo - 1e-5) & (world <= hi + 1e-5)).all()
+    assert logits.shape == c["mask"].shape and torch.isinf(logits[~c["mask"]]).all()
+
+
+def test_pointer_loss_aims_at_the_token_nearest_the_target(tiny_cfg, tiny_backbone, tiny_batch):
+    policy = _pointer_policy(tiny_cfg, tiny_backbone)
+    c = policy._context(tiny_batch)
+    target = tiny_batch["target_pos"]
+    d = (c["pos"] - target[:, None]).norm(dim=-1).masked_fill(~c["mask"], float("inf"))
+    nearest, farthest = d.argmin(-1), d.masked_fill(~c["mask"], -1.0).argmax(-1)
+    one_hot = torch.full_like(d, -30.0).masked_fill(~c["mask"], float("-inf"))
+    at_nearest = one_hot.scatter(1, nearest[:, None], 30.0)
+    at_farthest = one_hot.scatter(1, farthest[:, None], 30.0)
+    assert policy._pointer_loss(at_nearest, c, target) < policy._pointer_loss(at_farthest, c, target)
+    losses = policy.compute_loss(tiny_batch)
+    assert set(losses) >= {"pointer", "position", "total"} and torch.isfinite(losses["total"])
+    losses["total"].backward()
+    assert policy.point_query.weight.grad.abs().sum() > 0
+    out = policy.predict(tiny_batch)
+    lo, hi = torch.tensor(tiny_cfg.scene_bounds[:3]), torch.tensor(tiny_cfg.scene_bounds[3:])
+    assert ((out["position"] >= lo) & (out["position"] <= hi)).all()
+
+
+def test_pointer_needs_the_sample_prediction(tiny_cfg):
+    import dataclasses
+
+    from hypertasr.config import ParamsError
+
+    with pytest.raises(ParamsError, match="model.pc_position"):
+        dataclasses.replace(tiny_cfg, pc_position="pointer", diffusion_prediction="epsilon").validate("model")

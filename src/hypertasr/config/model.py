@@ -13,7 +13,7 @@ from hypertasr.config.schema import checker
 
 SCHEDULES = ("scaled_linear", "cosine")
 PREDICTIONS = ("epsilon", "sample")
-POSITIONS = ("relative", "absolute")
+POSITIONS = ("relative", "absolute", "pointer")
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,14 @@ class ModelConfig:
     """Noise schedule of the position (3DDA: scaled_linear)."""
     pc_position: str = "relative"
     """Point-cloud paradigm: the action's position is "relative" to the current gripper position
-    (the denoiser's attention is relative too) or "absolute" (3DDA's normalised world position)."""
+    (the denoiser's attention is relative too), "absolute" (3DDA's normalised world position), or
+    "pointer": the denoiser's clean position is a soft choice among the scene tokens' positions
+    (and the gripper's) plus a regressed offset from the chosen point, as Act3D chooses among
+    points, trained with a cross-entropy towards the tokens nearest the target (needs
+    diffusion_prediction "sample"; the noisy action is relative to the gripper, as "relative")."""
+    pointer_sigma: float = 0.02
+    """pc_position "pointer": width (metres) of the Gaussian over the tokens' distances to the
+    target that the pointer's cross-entropy aims at."""
     rotation_schedule: str = "cosine"
     """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
     diffusion_prediction: str = "epsilon"
@@ -118,6 +125,8 @@ class ModelConfig:
     """Point-cloud paradigm: weight of the position L1 (paper Table 7: 30)."""
     rotation_l1_weight: float = 20.0
     """Point-cloud paradigm: weight of the 6D rotation L1 (paper Table 7: 20)."""
+    pointer_weight: float = 1.0
+    """Point-cloud paradigm, pc_position "pointer": weight of the pointer's cross-entropy."""
     open_weight: float = 1.0
     """Weight of the gripper-open loss (CE for voxel, BCE for point cloud)."""
     collision_weight: float = 1.0
@@ -157,4 +166,6 @@ class ModelConfig:
         check(self.pc_position in POSITIONS, "pc_position", f"must be one of {POSITIONS}")
         check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
               f"must be one of {PREDICTIONS}")
+        check(self.pc_position != "pointer" or self.diffusion_prediction == "sample", "pc_position",
+              '"pointer" predicts the clean position: it needs diffusion_prediction "sample"')
         check(self.hypernet_rank <= 32, "hypernet_rank", "must be <= 32")

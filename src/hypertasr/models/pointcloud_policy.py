@@ -16,6 +16,11 @@
            ("sample", ModelConfig.diffusion_prediction) for position and
            rotation, L1 losses weighted 30:20 (paper Table 7); gripper open and ignore-collision
            from a separate head (a learned query at the gripper), BCE.
+        -> pc_position "pointer": the clean position is the attention-weighted mean of
+           the scene tokens' positions (the gripper's among them) plus a regressed offset,
+           and a cross-entropy pulls the weights towards the tokens nearest the target
+           (Act3D's choice among points, as one soft step): positions are found where the
+           scene is, not regressed across the workspace.
 
 ``predict`` runs ``cfg.sampling_steps`` deterministic DDIM steps from noise
 drawn with torch's global generator, so it is reproducible given the seed.
@@ -85,6 +90,10 @@ class PointCloudPolicy(Policy):
         self.denoise_layers = nn.ModuleList(
             _CrossBlock(d, h, self_attention=False) for _ in range(cfg.pc_denoise_layers))
         self.pos_head = MLP(d, d, 3)
+        if cfg.pc_position == "pointer":
+            self.point_query = nn.Linear(d, d)
+            self.point_key = nn.Linear(d, d)
+            self.refine_block = _CrossBlock(d, h, self_attention=False)
         self.rot_head = MLP(d, d, 6)
         self.state_query = nn.Parameter(torch.randn(1, 1, d) * 0.02)
         self.state_block = _CrossBlock(d, h, self_attention=False)
@@ -142,15 +151,39 @@ class PointCloudPolicy(Policy):
         return {"ctx": ctx, "pos": pos, "mask": mask, "lang": lang, "lang_mask": lang_mask,
                 "prop": prop, "grip_pos": grip[:, None, :3]}
 
-    def _denoise(self, x: Tensor, t: Tensor, c: dict[str, Tensor]) -> Tensor:
-        """Noisy action (B, 9) at timesteps (B,) -> predicted noise (B, 9)."""
+    def _denoise(self, x: Tensor, t: Tensor, c: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
+        """Noisy action (B, 9) at timesteps (B,) -> the prediction (B, 9) (noise or clean action)
+        and, for the pointer, its logits over the context tokens (B, N)."""
         temb = self.time_emb(sinusoidal_embedding(t, self.cfg.pc_dim))
         q = (self.action_in(x) + temb)[:, None] + c["prop"]
         q_pos = self._world_pos(x[:, None, :3], c["grip_pos"])  # the query sits at its noisy position
         for layer in self.denoise_layers:
             q = layer(q, q_pos, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
         q = q[:, 0]
-        return torch.cat([self.pos_head(q), self.rot_head(q)], dim=-1)
+        pos, logits = self.pos_head(q), None
+        if self.cfg.pc_position == "pointer":
+            logits = self._pointer_logits(q, c)
+            anchor = (logits.softmax(-1)[..., None] * c["pos"]).sum(1, keepdim=True)  # (B, 1, 3) world
+            # the offset is read by a query that sits at the chosen point: its attention sees the
+            # scene relative to the anchor, as a coarse-to-fine step does
+            r = self.refine_block(q[:, None], anchor, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
+            lo, hi = bounds_tensor(self.cfg.scene_bounds, anchor)
+            pos = self._action_pos(anchor[:, 0] + self.pos_head(r[:, 0]) * (hi - lo) / 2, c["grip_pos"][:, 0])
+        return torch.cat([pos, self.rot_head(q)], dim=-1), logits
+
+    def _pointer_logits(self, q: Tensor, c: dict[str, Tensor]) -> Tensor:
+        """Query (B, D) -> logits (B, N) over the context tokens; masked tokens get -inf."""
+        k = self.point_key(c["ctx"])
+        logits = (k @ self.point_query(q)[:, :, None])[..., 0] / k.shape[-1] ** 0.5
+        return logits.masked_fill(~c["mask"], float("-inf"))
+
+    def _pointer_loss(self, logits: Tensor, c: dict[str, Tensor], target: Tensor) -> Tensor:
+        """Cross-entropy from the pointer's logits to a Gaussian over each token's distance to the
+        world ``target`` (B, 3): the nearest tokens carry the most weight."""
+        d2 = (c["pos"] - target[:, None]).square().sum(-1)
+        aim = (-d2 / (2 * self.cfg.pointer_sigma ** 2)).masked_fill(~c["mask"], float("-inf")).softmax(-1)
+        logp = logits.log_softmax(-1).masked_fill(~c["mask"], 0.0)
+        return -(aim * logp).sum(-1).mean()
 
     def _state_logits(self, c: dict[str, Tensor]) -> Tensor:
         q = self.state_query + c["prop"]
@@ -169,7 +202,7 @@ class PointCloudPolicy(Policy):
         noise = torch.randn_like(x0)
         xt = torch.cat([self.pos_noise.add_noise(x0[:, :3], noise[:, :3], t),
                         self.rot_noise.add_noise(x0[:, 3:], noise[:, 3:], t)], dim=-1)
-        out = self._denoise(xt, t, c)
+        out, logits = self._denoise(xt, t, c)
         target = x0 if cfg.diffusion_prediction == "sample" else noise
         state = self._state_logits(c)
         target_state = torch.cat([batch["target_open"], batch["target_ignore_collision"]], dim=-1)
@@ -179,10 +212,14 @@ class PointCloudPolicy(Policy):
             "open": F.binary_cross_entropy_with_logits(state[:, 0], target_state[:, 0]),
             "collision": F.binary_cross_entropy_with_logits(state[:, 1], target_state[:, 1]),
         }
+        if logits is not None:
+            losses["pointer"] = self._pointer_loss(logits, c, batch["target_pos"])
         losses["total"] = (cfg.position_l1_weight * losses["position"]
                            + cfg.rotation_l1_weight * losses["rotation"]
                            + cfg.open_weight * losses["open"]
                            + cfg.collision_weight * losses["collision"])
+        if logits is not None:
+            losses["total"] = losses["total"] + cfg.pointer_weight * losses["pointer"]
         return losses
 
     @torch.no_grad()
@@ -194,7 +231,7 @@ class PointCloudPolicy(Policy):
         ts = ddim_timesteps(cfg.diffusion_timesteps, cfg.sampling_steps)
         step = "ddim_step_from_sample" if cfg.diffusion_prediction == "sample" else "ddim_step"
         for t, t_prev in zip(ts, ts[1:] + [-1], strict=True):
-            out = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
+            out, _ = self._denoise(x, torch.full((b,), t, dtype=torch.long, device=x.device), c)
             x = torch.cat([getattr(self.pos_noise, step)(x[:, :3], out[:, :3], t, t_prev),
                            getattr(self.rot_noise, step)(x[:, 3:], out[:, 3:], t, t_prev)], dim=-1)
         state = self._state_logits(c)
