@@ -17,6 +17,7 @@ import torch
 
 from hypertasr.config.params import Params
 from hypertasr.config.schema import to_dict
+from hypertasr.config.train import TrainConfig
 from hypertasr.data.dataset import build_dataset
 from hypertasr.devices import describe, resolve_device
 from hypertasr.encoders.frozen import load_frozen_encoders
@@ -33,6 +34,28 @@ log = logging.getLogger(__name__)
 CHECKPOINT_ROOT = Path("runs/checkpoints")
 """Resumable checkpoints live outside the stage outputs, so DVC's clean-up before a rerun
 does not delete them and a killed run resumes where it stopped."""
+
+
+def resume_key(policy: torch.nn.Module, params: Params, cfg: TrainConfig, data: dict) -> str:
+    """The key of a run's checkpoints: a checkpoint is only resumed by the very same run, with the
+    same initial weights (architecture, seed, frozen encoders), model and training config, data,
+    augmentation and code (a changed loss leaves the initial weights as they were, and must not
+    pick up a finished run of the old code)."""
+    return hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=to_dict(cfg),
+                                          model=to_dict(params.model_config()), code=source_digest(),
+                                          data=data, augment=params.train_augment_shift,
+                                          augment_yaw=params.train_augment_yaw_deg),
+                                     sort_keys=True).encode()).hexdigest()[:16]
+
+
+def source_digest(root: str | Path | None = None) -> str:
+    """SHA-256 over the Python sources under ``root`` (default: this package), by relative path
+    and bytes in path order: the code a resumable checkpoint must have been written by."""
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def run_train(params: Params, variant: str, seed: int, out_dir: str | Path, timing_path: str | Path,
@@ -65,13 +88,7 @@ def _run_train(params, variant, seed, out_dir, timing_path, encoders_root, keypo
     if dist.is_main and out_dir.exists():
         shutil.rmtree(out_dir)
     barrier(dist)
-    # A checkpoint is only resumed by the very same run: same initial weights (architecture,
-    # seed, frozen encoders), training config and data.
-    key = hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=to_dict(cfg),
-                                         data=dataset.describe(), augment=params.train_augment_shift,
-                                         augment_yaw=params.train_augment_yaw_deg),
-                                    sort_keys=True).encode()).hexdigest()[:16]
-    ckpt_dir = checkpoint_root / f"{variant}-{seed}" / key
+    ckpt_dir = checkpoint_root / f"{variant}-{seed}" / resume_key(policy, params, cfg, dataset.describe())
     shift, yaw = params.train_augment_shift, params.train_augment_yaw_deg
     result = train(policy.to(device), dataset, cfg, out_dir, seed, ckpt_dir=ckpt_dir,
                    augment=dataset.augmentation(shift, yaw) if shift or yaw else None,
