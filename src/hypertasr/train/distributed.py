@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -76,9 +77,24 @@ def init_process_group(world_size: int, device: torch.device) -> DistContext:
     return DistContext(rank=dist.get_rank(), world_size=env_ws, local_rank=int(os.environ["LOCAL_RANK"]))
 
 
+GLOO_DRAIN_S = 0.5
+"""How long ``destroy`` releases the GIL after leaving a gloo group (see there)."""
+
+
 def destroy(ctx: DistContext) -> None:
-    if ctx.enabled and dist.is_initialized():
-        dist.destroy_process_group()
+    """Leave the process group.  On gloo, then release the GIL for ``GLOO_DRAIN_S``: a gloo worker
+    thread frees a finished collective's work object only after it has woken the caller, and that
+    frees tensors whose Python wrappers need the GIL.  If the interpreter is finalising by then, the
+    thread cannot take the GIL, is unwound through a noexcept destructor, and the rank aborts with
+    "terminate called without an active exception" after its work is done (a core dump of the DDP
+    test's rank 1 showed exactly this, about 1 launch in 140; pytorch/pytorch#179291).  No barrier
+    here: on an error path the other ranks may never reach it."""
+    if not (ctx.enabled and dist.is_initialized()):
+        return
+    gloo = dist.get_backend() == "gloo"
+    dist.destroy_process_group()
+    if gloo:
+        time.sleep(GLOO_DRAIN_S)
 
 
 def barrier(ctx: DistContext) -> None:
