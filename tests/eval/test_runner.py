@@ -68,3 +68,32 @@ def test_workers_must_be_positive():
 def test_recorded_settings_leave_out_workers():
     a, b = result_settings(EvalParams(workers=1)), result_settings(EvalParams(workers=4))
     assert a == b and "workers" not in a and a["max_keyposes"] == 25
+
+
+class CountingFactory(FakeFactory):
+    """Counts the environments it builds and the ones closed."""
+
+    def __init__(self):
+        self.built: list[str] = []
+        self.closed: list[str] = []
+
+    def make_env(self, task: str):
+        env = super().make_env(task)
+        self.built.append(task)
+        env.close = lambda: self.closed.append(task)
+        return env
+
+
+def test_a_worker_keeps_one_environment_per_task_until_it_closes():
+    from hypertasr.eval.runner import Worker
+
+    factory = CountingFactory()
+    worker = Worker(factory)
+    order = ["task_a", "task_b", "task_a", "task_c", "task_b", "task_a"]
+    results = [worker.run(Job(t, 0, (EpisodeSpec(0, episode_seed(0, t, 0), 5),))) for t in order]
+    assert factory.built == ["task_a", "task_b", "task_c"]  # built once each, reused after a detour
+    assert factory.closed == []
+    worker.close()
+    assert sorted(factory.closed) == ["task_a", "task_b", "task_c"]
+    # a reused environment gives the episode it gave the first time
+    assert csv_bytes(results[:1]) == csv_bytes(results[2:3]) == csv_bytes(results[5:6])

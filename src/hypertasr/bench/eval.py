@@ -37,7 +37,17 @@ def _phase_split(results) -> str:
 
 
 POOLS = (("local", 1), ("local", 2), ("ray", 2))
-"""(backend, workers) of the pools measured side by side; Ray on a local cluster of 2 nodes x 1 CPU."""
+"""(backend, workers) of the pools measured; Ray on a local cluster of 2 nodes x 1 CPU."""
+BASE = ("local", 2)
+
+
+def _alternate(opened: dict, jobs, repeats: int, times: dict, last: dict) -> None:
+    """``repeats`` rounds of ``jobs`` on each pool of ``opened`` in turn (wall seconds into ``times``)."""
+    for _ in range(repeats):
+        for p, pool in opened.items():
+            t = time.perf_counter()
+            last[p] = pool.run(jobs)
+            times[p].append(time.perf_counter() - t)
 
 
 def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3dda_hypertasr-0",
@@ -46,7 +56,10 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     task of :data:`BENCH_TASKS` (default: an eval stage's episodes per task, eval seeds x
     episodes_per_task, so a round switches simulators as often per episode as a stage does).  Each
     pool opens once and warms up on one episode per task (worker processes, policy loads, the first
-    simulators), then the pools take turns, ``repeats`` rounds each."""
+    simulators), then pools take turns, ``repeats`` rounds each, in two phases: local x1 against
+    local x2 with no Ray cluster up (a local stage runs none, and an idle cluster's own processes
+    take CPU from the pool that uses both cores), then Ray x2 against the same local x2 pool on a
+    local cluster."""
     params = load_params(params_path)
     if run not in params.train_runs.runs:
         raise InputError(f"run '{run}' is not in train_runs.runs of {params_path}")
@@ -68,37 +81,44 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     print(f"== eval throughput: {run}, {len(tasks)} tasks x {episodes} episodes = {n} episodes per round (eval "
           f"seed 0); pools {', '.join(names.values())} (ray: a local cluster of 2 nodes x 1 CPU) open once and "
           f"keep their workers, as a stage does; a warm-up round of 1 episode per task each, then {repeats} "
-          f"rounds alternating")
+          f"rounds alternating: local x1 with local x2 (no Ray cluster up), then ray x2 with local x2")
     if unpinned:
         print(f"ray: skipped: its workers refuse a driver that is not under the stage pins (not set as in "
               f"dvc.yaml: {', '.join(unpinned)}); run `env <the pins of dvc.yaml> python -m hypertasr.bench eval`")
 
     times: dict[tuple, list[float]] = {p: [] for p in pools}
+    base_ray: list[float] = []  # local x2's rounds beside Ray's
     start: dict[tuple, float] = {}
-    last = {}
+    last: dict = {}
+
+    def opening(stack: contextlib.ExitStack, p: tuple) -> WorkerPool:
+        t = time.perf_counter()
+        pool = stack.enter_context(WorkerPool(factory, p[1], p[0]))
+        pool.run(warm)
+        start[p] = time.perf_counter() - t
+        return pool
+
     with contextlib.ExitStack() as stack:
-        if not unpinned:
+        local = {p: opening(stack, p) for p in pools if p[0] == "local"}
+        _alternate(local, jobs, repeats, times, last)
+        if ("ray", 2) in pools:
             from hypertasr.eval.ray_backend import local_cluster
 
-            stack.enter_context(local_cluster(2))
-        opened = {}
-        for p in pools:
-            t = time.perf_counter()
-            opened[p] = stack.enter_context(WorkerPool(factory, p[1], p[0]))
-            opened[p].run(warm)
-            start[p] = time.perf_counter() - t
-        for _ in range(repeats):
-            for p in pools:
-                t = time.perf_counter()
-                last[p] = opened[p].run(jobs)
-                times[p].append(time.perf_counter() - t)
-    base = ("local", 2)
+            with contextlib.ExitStack() as ray_stack:
+                ray_stack.enter_context(local_cluster(2))
+                beside = {("ray", 2): opening(ray_stack, ("ray", 2)), BASE: local[BASE]}
+                side = {("ray", 2): times[("ray", 2)], BASE: base_ray}
+                ray_last: dict = {}
+                _alternate(beside, jobs, repeats, side, ray_last)
+                last[("ray", 2)] = ray_last[("ray", 2)]
+    base = BASE
     for p in pools:
-        ep_cpu = [c for jr in last[p] for c in jr.cpu_times]
-        over = f"; x{median(times[p]) / median(times[base]):.2f} the time of local x2" if p[0] == "ray" else ""
+        cpu = (f"; CPU {statistics.fmean(c for jr in last[p] for c in jr.cpu_times):.2f} s/episode (in the "
+               f"workers)") if p in last else ""
+        over = (f"; x{median(times[p]) / median(base_ray):.2f} the time of local x2 in the same phase (local "
+                f"x2 there: {fmt(base_ray)})") if p[0] == "ray" else ""
         print(f"{names[p]}: {n / median(times[p]):.3f} episodes/s ({fmt(times[p])} per {n} episodes); opening "
-              f"and warm-up round ({n_warm} episodes) {start[p]:.1f} s; CPU {statistics.fmean(ep_cpu):.2f} "
-              f"s/episode (in the workers){over}")
+              f"and warm-up round ({n_warm} episodes) {start[p]:.1f} s{cpu}{over}")
     load = os.getloadavg()
     pairs = [a / b for a, b in zip(times[("local", 1)], times[base], strict=True)]
     print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[base]):.2f} (round by "

@@ -2,12 +2,13 @@
 
 A pool hands out one episode at a time (:func:`split` turns each job into one single-episode
 job per episode), so its workers finish within about one episode of each other whatever the
-tasks' lengths.  A worker stays on the task whose simulator it holds while that task has
-episodes left (building a simulator takes seconds); then it takes, of the tasks no other worker
-holds, the one with the most work left (longest first; ties in job order); when every task left
-is held by another worker, it joins the one with the most work left.  A task's work left is its
-episodes' keypose budget times its seconds per budget keypose, as measured on its episodes so far
-(the pool keeps the measurements between runs; an unmeasured task counts at the mean rate).
+tasks' lengths.  A worker stays on the task it ran last while that task has episodes left;
+then it takes, of the tasks no other worker is on, the one with the most work left (longest
+first; ties in job order); when every task left is another worker's, it joins the one with the
+most work left.  A worker keeps the simulator of every task it has run (``eval.runner``), so a
+switch back costs nothing and a new task's simulator about a second.  A task's work left is its
+episodes' keypose budget times its seconds per budget keypose, as measured on its episodes so
+far (the pool keeps the measurements between runs; an unmeasured task counts at the mean rate).
 :func:`merge` rebuilds each job's result from its episodes' results in the jobs' order, so who
 ran what, and in which order, changes no byte of the output.
 """
@@ -51,8 +52,7 @@ def merge(jobs: Sequence[Job], pieces: Sequence[JobResult]) -> list[JobResult]:
 class Dispatcher:
     """Hands out the single-episode ``pieces`` to free workers (see the module docstring).
 
-    ``held`` (one entry per worker: the task whose simulator it holds, or None) is updated as
-    pieces go out, and ``seconds`` (task -> (seconds, budget keyposes) of its measured episodes)
+    ``held`` (one entry per worker: the task it ran last, or None) is updated as pieces go out, and ``seconds`` (task -> (seconds, budget keyposes) of its measured episodes)
     by :meth:`observe`; a pool keeps both between runs, as its workers keep their simulators."""
 
     def __init__(self, pieces: Sequence[Job], held: list[str | None],

@@ -3,7 +3,7 @@
 Worker processes are started with 'spawn' (a fresh interpreter each: no forked SAPIEN/Vulkan or
 torch thread state) when the pool opens.  Each builds one :class:`~hypertasr.eval.runner.Worker`
 and serves episodes from its own queue until the pool closes, so it loads the policy once and
-keeps its simulator between runs; results come back on one shared queue.  A process that dies
+keeps its simulators between runs; results come back on one shared queue.  A process that dies
 (a crash in the simulator) fails the run with its exit code instead of hanging it.
 """
 
@@ -19,7 +19,7 @@ from hypertasr.eval.runner import Factory, Job, JobResult, Worker, worker_setup
 POLL_S = 1.0
 """How often a waiting pool checks that its busy workers are alive."""
 CLOSE_S = 30.0
-"""How long a closing pool waits for an idle worker to close its simulator and exit."""
+"""How long a closing pool waits for an idle worker to close its simulators and exit."""
 
 
 class WorkerError(RuntimeError):

@@ -1,8 +1,8 @@
 """Many episodes over a pool of workers, with results that do not depend on the pool.
 
 A :class:`WorkerPool` starts its workers when it opens and keeps them, each with its loaded
-policy and its simulator, for every :meth:`WorkerPool.run` until it closes (a stage keeps one
-for its whole run; the benchmark reuses one over its rounds).  The backend (``eval.backend``):
+policy and the simulator of every task it has run, for every :meth:`WorkerPool.run` until it
+closes (a stage keeps one for its whole run; the benchmark reuses one over its rounds).  The backend (``eval.backend``):
 
 - ``local``: one worker runs in this process, more run as processes on this machine
   (``eval.local_backend``);

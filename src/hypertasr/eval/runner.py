@@ -3,8 +3,11 @@
 The work is a list of :class:`Job` (one task, a block of episodes run in
 order).  A :class:`Factory` (picklable; it travels to every worker) builds a
 worker's environment for a task and the policy of an episode.  A
-:class:`Worker` keeps one environment (rebuilt when its next job is another
-task) and the factory's cached state (e.g. the loaded model).  An episode
+:class:`Worker` keeps the environment of every task it has run until it
+closes (building one again costs 12-15 s on the CPU renderer: closing a
+worker's last environment tears down the render context, whose first picture
+recomputes the renderer's lookup tables) and the factory's cached state (e.g.
+the loaded model).  An episode
 depends only on its task, seed and policy: the environment rebuilds its PhysX
 scene and reseeds the planners on every reset, the policy adapter reseeds
 torch.  So which worker ran an episode, and what it ran before, does not
@@ -105,17 +108,21 @@ class _Recorder:
 
 
 class Worker:
-    """One worker's state: the factory, and the environment of the task it ran last."""
+    """One worker's state: the factory, and an environment per task it has run (kept until
+    :meth:`close`; a suite has at most a few dozen tasks, and an environment beyond the first
+    holds a few MB)."""
 
     def __init__(self, factory: Factory):
         self.factory = factory
         self.task: str | None = None
+        """The task of the job this worker ran last."""
         self.env = None
+        self.envs: dict[str, EvalEnv] = {}
 
     def run(self, job: Job) -> JobResult:
-        if self.task != job.task:
-            self.close()
-            self.env, self.task = self.factory.make_env(job.task), job.task
+        if job.task not in self.envs:
+            self.envs[job.task] = self.factory.make_env(job.task)
+        self.env, self.task = self.envs[job.task], job.task
         out = JobResult(job=job, results=[])
         for i, ep in enumerate(job.episodes):
             rec = _Recorder(self.factory.make_policy(job.task, ep))
@@ -133,9 +140,12 @@ class Worker:
         return out
 
     def close(self) -> None:
-        if self.env is not None and hasattr(self.env, "close"):
-            self.env.close()
+        """Close every environment this worker built."""
+        envs, self.envs = self.envs, {}
         self.env, self.task = None, None
+        for env in envs.values():
+            if hasattr(env, "close"):
+                env.close()
 
 
 def worker_setup(own_process: bool = True) -> None:
