@@ -111,7 +111,6 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
                 ray_last: dict = {}
                 _alternate(beside, jobs, repeats, side, ray_last)
                 last[("ray", 2)] = ray_last[("ray", 2)]
-    base = BASE
     for p in pools:
         cpu = (f"; CPU {statistics.fmean(c for jr in last[p] for c in jr.cpu_times):.2f} s/episode (in the "
                f"workers)") if p in last else ""
@@ -120,8 +119,8 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
         print(f"{names[p]}: {n / median(times[p]):.3f} episodes/s ({fmt(times[p])} per {n} episodes); opening "
               f"and warm-up round ({n_warm} episodes) {start[p]:.1f} s{cpu}{over}")
     load = os.getloadavg()
-    pairs = [a / b for a, b in zip(times[("local", 1)], times[base], strict=True)]
-    print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[base]):.2f} (round by "
+    pairs = [a / b for a, b in zip(times[("local", 1)], times[BASE], strict=True)]
+    print(f"speed-up local 2 vs 1 workers: x{median(times[('local', 1)]) / median(times[BASE]):.2f} (round by "
           f"round: {', '.join(f'x{r:.2f}' for r in pairs)}); load average "
           f"now {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} (1/5/15 min) on {os.cpu_count()} cores (other "
           f"processes slow the wall times)")
@@ -135,11 +134,11 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
     # time (in its worker), spread over 2 cores, and a stage's fixed start-up (the 2-worker pool's
     # opening and warm-up round less the steady cost of its episodes: processes, policy loads, first
     # simulators).
-    ep_cpu = [c for jr in last[base] for c in jr.cpu_times]
-    kps = sum(r.keyposes_used for jr in last[base] for r in jr.results)
+    ep_cpu = [c for jr in last[BASE] for c in jr.cpu_times]
+    kps = sum(r.keyposes_used for jr in last[BASE] for r in jr.results)
     per_ep = statistics.fmean(ep_cpu)
     per_kp = sum(ep_cpu) / kps
-    startup = max(0.0, start[base] - median(times[base]) * n_warm / n)
+    startup = max(0.0, start[BASE] - median(times[BASE]) * n_warm / n)
     stages = len(params.train_runs.runs)
     est = stages * startup + total * per_ep / 2
     worst = stages * startup + total * per_kp * ev.max_keyposes / 2
@@ -147,7 +146,7 @@ def bench_eval(repeats: int = 3, params_path: str = "params.yaml", run: str = "3
           f"{ev.episodes_per_task} episodes = {total} episodes; CPU {per_ep:.2f} s/episode ({kps / len(ep_cpu):.1f} "
           f"keyposes, {per_kp:.2f} s/keypose), start-up {startup:.0f} s/stage (wall); on 2 idle cores "
           f"{est / 60:.0f} min at this policy's episode length, {worst / 60:.0f} min if every episode used "
-          f"{ev.max_keyposes} keyposes (budget 90 min; measured wall here: {total * median(times[base]) / n / 60:.0f} min)")
+          f"{ev.max_keyposes} keyposes (budget 90 min; measured wall here: {total * median(times[BASE]) / n / 60:.0f} min)")
 
 
 def _solver_seconds(env, task: str, demos: list[dict], rebuild: bool) -> float:

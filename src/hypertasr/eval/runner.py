@@ -116,18 +116,17 @@ class Worker:
         self.factory = factory
         self.task: str | None = None
         """The task of the job this worker ran last."""
-        self.env = None
         self.envs: dict[str, EvalEnv] = {}
 
     def run(self, job: Job) -> JobResult:
         if job.task not in self.envs:
             self.envs[job.task] = self.factory.make_env(job.task)
-        self.env, self.task = self.envs[job.task], job.task
+        env, self.task = self.envs[job.task], job.task
         out = JobResult(job=job, results=[])
         for i, ep in enumerate(job.episodes):
             rec = _Recorder(self.factory.make_policy(job.task, ep))
             cpu = time.process_time()
-            res = run_episode(self.env, rec, ep.seed, ep.max_keyposes)
+            res = run_episode(env, rec, ep.seed, ep.max_keyposes)
             out.cpu_times.append(time.process_time() - cpu)
             out.results.append(res)
             if res.success and out.first_success is None:
@@ -141,8 +140,7 @@ class Worker:
 
     def close(self) -> None:
         """Close every environment this worker built."""
-        envs, self.envs = self.envs, {}
-        self.env, self.task = None, None
+        envs, self.envs, self.task = self.envs, {}, None
         for env in envs.values():
             if hasattr(env, "close"):
                 env.close()
