@@ -6,7 +6,7 @@ Each job works in a clone of its own at one commit:
     git clone REPO DIR && git checkout REV
     (the remote: the launcher's resolved default remote, written to the clone's .dvc/config.local)
     dvc repro --pull STAGE        # upstream restored from the run-cache; STAGE run unless cached
-    dvc push --run-cache STAGE    # its outputs and the run-cache entries, for the next jobs
+    python -m hypertasr push STAGE  # its outputs, the run-cache and every entry's outputs
 
 and reports which stages it ran and which it restored.  Afterwards ``dvc repro --pull`` in any
 clone collects the results without running them.  Run the upstream stages first (one job for
@@ -72,7 +72,9 @@ class StageJob:
             _check(["dvc", "remote", "add", "--local", "--default", "--force", self.remote_name,
                     self.remote_url], clone, env)
         log = _check(["dvc", "repro", "--pull", self.stage], clone, env)
-        _check(["dvc", "push", "--run-cache", self.stage], clone, env)
+        # Not plain `dvc push --run-cache STAGE`: an upstream stage this job ran itself would
+        # reach the remote as a run-cache entry without its outputs (hypertasr.runcache).
+        _check(["python", "-m", "hypertasr", "push", self.stage], clone, env)
         restored, ran, pulled = parse_repro_log(log)
         return {"stage": self.stage, "clone": str(clone), "ran": ran, "restored": restored,
                 "pulled": pulled}

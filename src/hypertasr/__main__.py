@@ -1,4 +1,4 @@
-"""`python -m hypertasr {doctor, profile NAME, validate, demo-diff A B}`."""
+"""`python -m hypertasr {doctor, profile NAME, validate, demo-diff A B, push [TARGET ...]}`."""
 
 from __future__ import annotations
 
@@ -19,6 +19,12 @@ def main(argv: list[str] | None = None) -> int:
     pd = sub.add_parser("demo-diff", help="first step at which two demo folders' env states differ")
     pd.add_argument("a", help="a data/demos/<task> folder")
     pd.add_argument("b", help="another one, of the same task and params")
+    pu = sub.add_parser("push", help="dvc push --run-cache, plus the outputs of every run-cache "
+                        "entry, so that another clone can restore each one (docs/cluster.md)")
+    pu.add_argument("targets", nargs="*", help="stages whose outputs (and upstream's) to push; "
+                    "default: every output dvc.lock names")
+    pu.add_argument("-r", "--remote", help="a remote's name (default: the default remote)")
+    pu.add_argument("-j", "--jobs", type=int, help="parallel transfers (DVC's default if unset)")
     args = p.parse_args(argv)
     # Each subcommand imports only what it needs (start-up time: `validate` starts no simulator).
     try:
@@ -30,6 +36,13 @@ def main(argv: list[str] | None = None) -> int:
             from hypertasr.data.demo_diff import main as demo_diff
 
             return demo_diff(args.a, args.b)
+        if args.cmd == "push":
+            from hypertasr.runcache import push
+
+            r = push(".", args.targets, args.remote, args.jobs)
+            print(f"pushed {r.entries} run-cache entries; {r.objects} objects of their outputs were "
+                  f"not on the remote yet; dropped {len(r.dropped)} whose outputs are gone locally")
+            return 0
         from hypertasr.config import Params, from_dict, load_params
         from hypertasr.profiles import resolve_profile, write_params
         from hypertasr.stage import check_registries

@@ -7,9 +7,9 @@ and its upstream travel through a DVC remote (a local folder, and moto's S3) by
 the run-cache: a fresh clone restores them without running any (docs/cluster.md).
 
 The golden file was made by another run, so when it applies it already checks
-run-to-run identity of every stage; the forced second run then repeats a few
-stages where randomness enters (RERUN), which keeps CI time down.  On another platform class, where the golden comparison is
-skipped, the second run reruns the whole DAG.
+run-to-run identity of every stage.  The forced second run repeats the stages where randomness
+enters (RERUN), on every platform class: a whole second DAG run would take CI past its time
+budget on a class without a golden entry.
 
 The golden file keeps one entry per platform class, each with the host it was made on (CPU
 vendor and model, the package lock's hash). When hashes differ, the failure names the first
@@ -48,21 +48,16 @@ ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "toy_hashes.json"
 
 RERUN = (
+    "demos@stack_cube", "keyposes@stack_cube",
     "train@gnfactor_hypertasr_distill-0", "train@3dda_hypertasr_theta_omega-0", "eval@3dda_hypertasr-0",
     "offline@3dda_hypertasr-0", "report",
 )
-"""Stages the forced second run repeats when the golden hashes apply to this machine: the most
-complex training of each paradigm, a diffusion policy's evaluation and offline metric (both draw
-noise from torch's generator), and the report.  The golden hashes, made by another run, already
-check every stage's run-to-run identity; this keeps CI time down."""
-
-
-def _golden_applies() -> bool:
-    """True when the first run's hashes are compared with (or written as) golden ones made on this
-    platform class."""
-    if os.environ.get("UPDATE_GOLDEN") == "1":
-        return True
-    return GOLDEN.is_file() and entry_for(load_golden(GOLDEN), platform_class()) is not None
+"""Stages the forced second run repeats: the data of the task with the most box-box contacts
+(the simulator's part that differs between CPU vendors), the most complex training of each
+paradigm, a diffusion policy's evaluation and offline metric (both draw noise from torch's
+generator), and the report.  The rerun data stages also give their run-cache keys a second
+entry, which the run-cache round trip below must cope with (hypertasr.runcache).  Where the
+golden hashes apply they check every stage's run-to-run identity; elsewhere these stages do."""
 
 
 def _copy_repo(dst: Path) -> None:
@@ -98,12 +93,9 @@ def toy_runs(tmp_path_factory):
     _run(["dvc", "repro"], work, env)
     first = stage_hashes(work / "dvc.lock")
     first_files = file_hashes(work, first)
-    if _golden_applies():
-        missing = [st for st in RERUN if st not in first]
-        assert not missing, f"RERUN names stages the DAG does not have: {missing}"
-        _run(["dvc", "repro", "--force", "--single-item", *RERUN], work, env)
-    else:
-        _run(["dvc", "repro", "--force"], work, env)
+    missing = [st for st in RERUN if st not in first]
+    assert not missing, f"RERUN names stages the DAG does not have: {missing}"
+    _run(["dvc", "repro", "--force", "--single-item", *RERUN], work, env)
     second = stage_hashes(work / "dvc.lock")
     return work, first, second, first_files
 
@@ -204,6 +196,9 @@ def test_run_cache_roundtrip(toy_runs, tmp_path, store):
     assert ROUNDTRIP in got.restored, got.log
     assert {"language", "progress_encoder", "backbone"} <= set(got.restored), got.log
     assert sorted(got.restored) == sorted(restored_b), got.log
-    assert restored_b == kit.lock_outs(work / "dvc.lock", sorted(restored_b))
+    # A stage that RERUN ran twice has two run-cache entries, which differ in their timing files
+    # only; clone B may restore either, so those files are left out of the comparison.
+    a_hashes = stage_hashes(work / "dvc.lock")
+    assert stage_hashes(b / "dvc.lock") == {st: a_hashes[st] for st in restored_b}
     model = Path("runs/train/gnfactor-0/model.safetensors")
     assert kit.sha256(b / model) == kit.sha256(work / model)

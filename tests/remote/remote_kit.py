@@ -193,18 +193,31 @@ def restore_from_remote(repo: Path, targets: Sequence[str], env: dict[str, str],
 
 def push(repo: Path, env: dict[str, str], targets: Sequence[str] = (), run_cache: bool = True,
          remote: str | None = None) -> float:
-    """``dvc push [--run-cache] [-r REMOTE] [--with-deps TARGETS]`` in ``repo``; its wall
-    seconds."""
-    cmd = ["dvc", "push"]
+    """``python -m hypertasr push [-r REMOTE] [TARGETS]`` in ``repo`` (``dvc push --run-cache``
+    plus every run-cache entry's outputs, hypertasr.runcache), or with ``run_cache=False`` plain
+    ``dvc push [-r REMOTE] [--with-deps TARGETS]``; its wall seconds."""
     if run_cache:
-        cmd.append("--run-cache")
-    if remote:
-        cmd += ["-r", remote]
-    if targets:
-        cmd += ["--with-deps", *targets]
+        cmd = [sys.executable, "-m", "hypertasr", "push", *(["-r", remote] if remote else []),
+               *targets]
+    else:
+        cmd = ["dvc", "push", *(["-r", remote] if remote else []),
+               *(["--with-deps", *targets] if targets else [])]
     t = time.perf_counter()
     run(cmd, repo, env)
     return time.perf_counter() - t
+
+
+def run_cache_entries(runs: Path) -> dict[Path, dict]:
+    """{entry file: its lock data} of every entry under a run-cache folder (``.dvc/cache/runs``
+    of a clone, or ``runs`` of a local remote)."""
+    return {p: yaml.safe_load(p.read_text()) for p in sorted(runs.glob("*/*/*")) if p.is_file()}
+
+
+def outputs_missing(entries: dict[Path, dict], remote: Path) -> list[tuple[str, str]]:
+    """(command, output path) of every output of ``entries`` that the local remote folder
+    ``remote`` does not hold (``files/md5/<2>/<rest>``; a directory's ``.dir`` object)."""
+    return [(e["cmd"], o["path"]) for e in entries.values() for o in e["outs"]
+            if not (remote / "files" / "md5" / o["md5"][:2] / o["md5"][2:]).is_file()]
 
 
 def free_port() -> int:

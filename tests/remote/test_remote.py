@@ -20,9 +20,11 @@ from remote_kit import (
     git_init,
     lock_outs,
     moto_s3,
+    outputs_missing,
     push,
     restore_from_remote,
     run,
+    run_cache_entries,
     tiny_repo,
     use_local_remote,
     use_s3_remote,
@@ -110,3 +112,70 @@ def test_roundtrip_fails_without_run_cache(clone_a, tmp_path: Path) -> None:
     with pytest.raises(CommandFailed, match=r"ran \['data'\]") as err:
         restore_from_remote(b, ["train@a"], env, tmp_path / "stub")
     assert "STAGE COMMAND RAN: python make_data.py" in str(err.value)
+
+
+def _rerun_train_a(a: Path, env: dict[str, str]) -> None:
+    """Run train@a a second time: its run-cache key then holds two entries, whose outputs differ
+    (train.py writes random bytes, as every stage here writes a timing file)."""
+    run(["dvc", "repro", "--force", "--single-item", "train@a"], a, env)
+    train_a = [e for e in run_cache_entries(a / ".dvc/cache/runs").values() if e["cmd"] == "python train.py a"]
+    assert len(train_a) == 2 and train_a[0]["outs"] != train_a[1]["outs"]
+
+
+def test_dvc_push_sends_an_entry_of_a_rerun_stage_without_its_outputs(clone_a, tmp_path: Path) -> None:
+    """Why ``hypertasr push`` exists: plain ``dvc push --run-cache`` sends both entries of the
+    rerun stage but only the outputs dvc.lock names, so the older entry is incomplete on the
+    remote, and a clone that picks it runs the stage again."""
+    a, env = clone_a
+    _rerun_train_a(a, env)
+    remote = tmp_path / "remote"
+    use_local_remote(a, remote, env)
+    run(["dvc", "push", "--run-cache"], a, env)
+    assert len(run_cache_entries(remote / "runs")) == 4
+    assert outputs_missing(run_cache_entries(remote / "runs"), remote) == [("python train.py a", "runs/a")]
+
+
+def test_push_sends_every_entrys_outputs_so_a_clone_restores_from_any(clone_a, tmp_path: Path) -> None:
+    """After ``hypertasr push`` every entry on the remote is complete. With the entry of A's
+    dvc.lock removed from the remote, clone B can only restore train@a from the older one: it
+    does, without running anything, and gets the first run's bytes."""
+    a, env = clone_a
+    first = (a / "runs/a/model.txt").read_bytes()
+    _rerun_train_a(a, env)
+    remote = tmp_path / "remote"
+    use_local_remote(a, remote, env)
+    push(a, env)
+    on_remote = run_cache_entries(remote / "runs")
+    assert len(on_remote) == 4 and outputs_missing(on_remote, remote) == []
+    (latest,) = [p for p, e in on_remote.items()
+                 if e["cmd"] == "python train.py a" and e["outs"] == lock_outs_list(a, "train@a")]
+    latest.unlink()
+    b = _clone_b(a, tmp_path, env)
+    use_local_remote(b, remote, env)
+    got = restore_from_remote(b, ["train@a"], env, tmp_path / "stub")
+    assert got.restored == ["data", "train@a"], got.log
+    assert (b / "runs/a/model.txt").read_bytes() == first != (a / "runs/a/model.txt").read_bytes()
+
+
+def test_push_drops_entries_whose_outputs_are_gone(clone_a, tmp_path: Path) -> None:
+    """An entry whose outputs left the local cache (``dvc gc``) can be restored from nowhere:
+    ``hypertasr push`` drops it, says so, and sends the rest complete."""
+    from hypertasr.runcache import push as runcache_push
+
+    a, env = clone_a
+    _rerun_train_a(a, env)
+    run(["dvc", "gc", "--workspace", "--force"], a, env)
+    remote = tmp_path / "remote"
+    use_local_remote(a, remote, env)
+    report = runcache_push(a)
+    assert report.dropped == ["python train.py a"] and report.entries == 3 and report.failed == 0
+    assert len(run_cache_entries(a / ".dvc/cache/runs")) == 3
+    on_remote = run_cache_entries(remote / "runs")
+    assert len(on_remote) == 3 and outputs_missing(on_remote, remote) == []
+
+
+def lock_outs_list(repo: Path, stage: str) -> list[dict]:
+    """The ``outs`` list of ``stage`` in ``repo``'s dvc.lock, as a run-cache entry spells it."""
+    import yaml
+
+    return yaml.safe_load((repo / "dvc.lock").read_text())["stages"][stage]["outs"]
