@@ -37,9 +37,15 @@ def main(argv: list[str] | None = None) -> int:
 
             return demo_diff(args.a, args.b)
         if args.cmd == "push":
+            from dvc.exceptions import DvcException
+
             from hypertasr.runcache import push
 
-            r = push(".", args.targets, args.remote, args.jobs)
+            try:
+                r = push(".", args.targets, args.remote, args.jobs)
+            except DvcException as exc:  # not a DVC project, no remote, an unknown stage, ...
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
             print(f"pushed {r.entries} run-cache entries; {r.objects} objects of their outputs were "
                   f"not on the remote yet; dropped {len(r.dropped)} whose outputs are gone locally")
             return 0

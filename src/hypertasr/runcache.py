@@ -74,6 +74,9 @@ def push(root: str | Path = ".", targets: Sequence[str] = (), remote: str | None
     report = PushReport()
     # DVC builds an entry's stage at the relative path dvc.yaml, resolved from the working folder.
     with contextlib.chdir(os.fspath(root)), Repo(".") as repo:
+        repo.cloud.get_remote(remote)  # a missing or unknown remote fails here, before any change
+        for target in targets:
+            repo.stage.collect(target)  # and so does an unknown stage
         cache = repo.stage_cache
         keep: list[tuple[str, str]] = []
         for key, value in list(entries(cache.cache_dir)):

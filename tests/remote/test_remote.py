@@ -179,3 +179,22 @@ def lock_outs_list(repo: Path, stage: str) -> list[dict]:
     import yaml
 
     return yaml.safe_load((repo / "dvc.lock").read_text())["stages"][stage]["outs"]
+
+
+def test_push_refuses_an_unknown_stage_or_remote_before_changing_anything(clone_a, tmp_path: Path) -> None:
+    """Bad input exits 2 naming it, and the local run-cache keeps even the entry that a push
+    would have dropped."""
+    import subprocess
+    import sys
+
+    a, env = clone_a
+    _rerun_train_a(a, env)
+    run(["dvc", "gc", "--workspace", "--force"], a, env)
+    before = sorted(run_cache_entries(a / ".dvc/cache/runs"))
+    use_local_remote(a, tmp_path / "remote", env)
+    for args, named in ((["train@zzz"], "train@zzz"), (["-r", "nope"], "nope")):
+        r = subprocess.run([sys.executable, "-m", "hypertasr", "push", *args], cwd=a, env=env,
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and named in r.stderr, r.stderr
+    assert sorted(run_cache_entries(a / ".dvc/cache/runs")) == before and len(before) == 4
+    assert not (tmp_path / "remote").exists()
