@@ -9,6 +9,8 @@ command that runs there fails the test (remote_kit.restore_from_remote).
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -147,8 +149,9 @@ def test_push_sends_every_entrys_outputs_so_a_clone_restores_from_any(clone_a, t
     push(a, env)
     on_remote = run_cache_entries(remote / "runs")
     assert len(on_remote) == 4 and outputs_missing(on_remote, remote) == []
-    (latest,) = [p for p, e in on_remote.items()
-                 if e["cmd"] == "python train.py a" and e["outs"] == lock_outs_list(a, "train@a")]
+    in_lock = lock_outs(a / "dvc.lock", ["train@a"])["train@a"]
+    (latest,) = [p for p, e in on_remote.items() if e["cmd"] == "python train.py a"
+                 and {o["path"]: o["md5"] for o in e["outs"]} == in_lock]
     latest.unlink()
     b = _clone_b(a, tmp_path, env)
     use_local_remote(b, remote, env)
@@ -174,19 +177,9 @@ def test_push_drops_entries_whose_outputs_are_gone(clone_a, tmp_path: Path) -> N
     assert len(on_remote) == 3 and outputs_missing(on_remote, remote) == []
 
 
-def lock_outs_list(repo: Path, stage: str) -> list[dict]:
-    """The ``outs`` list of ``stage`` in ``repo``'s dvc.lock, as a run-cache entry spells it."""
-    import yaml
-
-    return yaml.safe_load((repo / "dvc.lock").read_text())["stages"][stage]["outs"]
-
-
 def test_push_refuses_an_unknown_stage_or_remote_before_changing_anything(clone_a, tmp_path: Path) -> None:
     """Bad input exits 2 naming it, and the local run-cache keeps even the entry that a push
     would have dropped."""
-    import subprocess
-    import sys
-
     a, env = clone_a
     _rerun_train_a(a, env)
     run(["dvc", "gc", "--workspace", "--force"], a, env)
