@@ -61,3 +61,35 @@ def test_dedupe_same_configuration_keeps_later():
 def test_match_keyframes():
     m = match_keyframes([10, 20, 40], [11, 30, 41], tolerance=2)
     assert m["matched"] == 2 and m["precision"] == 2 / 3 and m["recall"] == 2 / 3
+
+
+def test_dedupe_merges_a_stop_into_the_gripper_change_at_the_same_pose():
+    """Arrive at the grasp pose, stop (open), close: one keypose, the closed one, as when the
+    gripper closes on arrival; a demo gets the same sequence either way."""
+    n = 30
+    q = np.zeros((n, 7))
+    q[5:] = 1.0  # pre-grasp from frame 5
+    q[12:] = 1.5  # grasp pose from frame 12, held while the gripper closes
+    q[22:] = 2.5  # lift
+    g = np.ones(n, dtype=bool)
+    g[15:] = False
+    assert dedupe([5, 12, 15, 19, 29], g, q) == [5, 19, 29]  # a stop at 12, open
+    assert dedupe([5, 15, 19, 29], g, q) == [5, 19, 29]  # no stop on arrival
+
+
+def test_dedupe_keeps_a_gripper_change_at_the_start_pose():
+    q = np.zeros((20, 7))
+    q[10:] = 1.0
+    g = np.ones(20, dtype=bool)
+    g[4:] = False  # closes before the arm moves
+    assert dedupe([4, 19], g, q) == [4, 19]
+
+
+def test_dedupe_keeps_a_gripper_change_after_arm_motion():
+    q = np.zeros((20, 7))
+    q[3:] = 1.0
+    q[9:] = 1.3  # moved 0.3 rad between the stop and the change
+    q[15:] = 2.0
+    g = np.ones(20, dtype=bool)
+    g[12:] = False
+    assert dedupe([5, 12, 19], g, q) == [5, 12, 19]

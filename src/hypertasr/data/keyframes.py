@@ -14,9 +14,20 @@ Then duplicates are removed.  The raw heuristic flags the first frames (the
 arm has not started moving) and the end of a motion several times (the
 planner's last step, the settled frame after it, the final frame).  A keyframe
 is a duplicate of the previous one (or of frame 0) when the two are adjacent
-frames, or when the gripper state is the same and the arm configuration differs
-by at most ``same_config_tol`` radians in every joint; duplicates are merged
-into the later frame, so the kept frame is the settled one.
+frames, or when the arm configuration differs by at most ``same_config_tol``
+radians in every joint; duplicates are merged into the later frame, so the kept
+frame is the settled one.
+
+The gripper state may differ between the previous keyframe and the next one:
+an arm that stops at the grasp pose before the gripper closes (or at the place
+pose before it opens) yields the same keypose, "move there and actuate", as an
+arm that arrives and actuates at once.  Whether the planner's arrival was slow
+enough to count as a stop is timing noise, and without this merge it split the
+demos of one task into keypose sequences of different lengths (3 of 20
+pick_cube demos, 7 of 20 stack_cube): the same observation then had two targets
+(the grasp pose with the gripper open, or closed) and the keypose index, the
+policies' progress input, meant different phases.  Against frame 0 the gripper
+state must match: a gripper that acts before the arm moves is a keypose.
 """
 
 from __future__ import annotations
@@ -69,7 +80,7 @@ def dedupe(
     def same(a: int, b: int) -> bool:
         if b - a == 1:
             return True
-        if joint_positions is None or gripper_open[a] != gripper_open[b]:
+        if joint_positions is None or (a == 0 and gripper_open[a] != gripper_open[b]):
             return False
         return bool(np.all(np.abs(joint_positions[a] - joint_positions[b]) <= tol))
 
