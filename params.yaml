@@ -17,6 +17,7 @@ demos:
   seed_start: 10000000
   max_attempts: 60
   max_steps: 600
+  max_move_steps: 200
 val:
   per_task: 5
   seed_start: 30000000

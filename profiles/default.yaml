@@ -9,6 +9,7 @@ demos:
   seed_start: 10000000  # demo seeds [1e7, 1e7 + max_attempts); eval seeds stay below 1e6
   max_attempts: 60
   max_steps: 600
+  max_move_steps: 200   # skip a seed whose solver makes a detour (one move over 200 control steps)
 val:                    # held-out validation demos for the offline metric (val_demos@, val_keyposes@)
   per_task: 5
   seed_start: 30000000  # its own seed range, disjoint from the training demos' and the eval seeds

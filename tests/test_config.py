@@ -55,6 +55,8 @@ def test_overlay_replaces_the_run_list():
         ({"demos__colour": 1}, "demos.colour"),
         ({"tasks": ["pick_cube", "open_drawer"]}, "tasks[1]"),
         ({"demos__seed_start": 5}, "demos.seed_start"),
+        ({"demos__max_move_steps": 5}, "demos.max_move_steps"),
+        ({"demos__max_move_steps": 10_000}, "demos.max_move_steps"),
         ({"train_runs__runs": {"gnfactor-0": {"variant": "gnfactor", "seed": 0},
                                "perceiver-0": {"variant": "perceiver", "seed": 0}}}, "train_runs.runs.perceiver-0.variant"),
         ({"train_runs__runs": {"gnfactor-1": {"variant": "gnfactor", "seed": 0}}}, "train_runs.runs.gnfactor-1"),

@@ -24,6 +24,11 @@ class DemoParams:
     """Give up on a task after this many solver attempts (failed seeds are skipped and recorded)."""
     max_steps: int = 400
     """Control-step limit per episode during demo generation."""
+    max_move_steps: int = 200
+    """Skip a solved seed when one planner call took more than this many control steps (0: no
+    limit).  Such a move is a detour whose waypoints the arm slows down at, and the keyframe
+    heuristic reads each slow-down as a stop: one pull_cube_tool demo had a 774-step move and
+    60 keyframes instead of 6.  Moves of accepted demos take 6-57 steps (99th percentile)."""
 
     def validate(self, key: str) -> None:
         _check(self.per_task > 0, f"{key}.per_task", f"must be > 0, got {self.per_task}")
@@ -33,6 +38,9 @@ class DemoParams:
         _check(self.max_attempts >= self.per_task, f"{key}.max_attempts",
                f"must be >= per_task ({self.per_task}), got {self.max_attempts}")
         _check(50 <= self.max_steps <= 5000, f"{key}.max_steps", f"must be in [50, 5000], got {self.max_steps}")
+        _check(self.max_move_steps == 0 or 10 <= self.max_move_steps <= self.max_steps,
+               f"{key}.max_move_steps",
+               f"must be 0 (no limit) or in [10, max_steps ({self.max_steps})], got {self.max_move_steps}")
 
 
 DEMO_SEED_SPAN = 1_000_000

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import logging
 import shutil
-from dataclasses import asdict
+from collections.abc import Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from mani_skill.utils.wrappers.record import RecordEpisode
@@ -26,7 +27,7 @@ from hypertasr.config import DemoParams
 from hypertasr.io.jsonfile import read_json, write_json
 from hypertasr.sim.make import make_env
 from hypertasr.sim.registry import get_task
-from hypertasr.sim.solvers import run_solver
+from hypertasr.sim.solvers import PlannerTarget, run_solver
 
 log = logging.getLogger(__name__)
 
@@ -34,6 +35,12 @@ log = logging.getLogger(__name__)
 def demo_seeds(params: DemoParams):
     """Demo seeds in order: seed_start, seed_start + 1, ... (at most max_attempts)."""
     return range(params.seed_start, params.seed_start + params.max_attempts)
+
+
+def longest_move(targets: Sequence[PlannerTarget]) -> int:
+    """Control steps of the longest planner call (each target's step is when its call finished)."""
+    steps = [t.step for t in targets]
+    return max((b - a for a, b in zip([0, *steps], steps, strict=False)), default=0)
 
 
 def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[dict]]:
@@ -45,6 +52,10 @@ def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[d
             break
         res = run_solver(env, task, seed)
         u = env.unwrapped
+        longest = longest_move(res.targets)
+        if res.success and params.max_move_steps and longest > params.max_move_steps:
+            res = replace(res, success=False, reason=f"planner detour: a move of {longest} steps "
+                                                      f"(demos.max_move_steps: {params.max_move_steps})")
         if res.success:
             env.flush_trajectory()
             episodes.append(
