@@ -225,6 +225,26 @@ def test_pointer_loss_aims_at_the_token_nearest_the_target(tiny_cfg, tiny_backbo
     assert ((out["position"] >= lo) & (out["position"] <= hi)).all()
 
 
+def test_pointer_radius_anchors_on_one_cluster_not_between_two():
+    """Two clusters of tokens, 0.3 m apart, with the scores split almost evenly: the soft anchor
+    lands between them, the radius-limited one on the top-scoring cluster."""
+    import types
+
+    from hypertasr.models.pointcloud_policy import PointCloudPolicy
+
+    pos = torch.tensor([[[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.3, 0.0, 0.0], [0.31, 0.0, 0.0], [9.0, 9.0, 9.0]]])
+    c = {"pos": pos, "mask": torch.tensor([[True, True, True, True, False]])}
+    logits = torch.tensor([[1.0, 1.0, 1.1, 1.0, float("-inf")]])
+    anchor = {}
+    for radius in (0.0, 0.05):
+        fake = types.SimpleNamespace(cfg=types.SimpleNamespace(pointer_radius=radius))
+        w = PointCloudPolicy._anchor_weights(fake, logits, c)
+        assert torch.allclose(w.sum(-1), torch.ones(1)) and w[0, 4] == 0
+        anchor[radius] = (w[..., None] * pos).sum(1)[0, 0].item()
+    assert 0.1 < anchor[0.0] < 0.2
+    assert 0.3 <= anchor[0.05] <= 0.31
+
+
 def test_pointer_needs_the_sample_prediction(tiny_cfg):
     import dataclasses
 

@@ -14,6 +14,8 @@ from hypertasr.config.schema import checker
 SCHEDULES = ("scaled_linear", "cosine")
 PREDICTIONS = ("epsilon", "sample")
 POSITIONS = ("relative", "absolute", "pointer")
+ZERO_MEANS_OFF = ("pointer_radius",)
+"""Numeric fields besides the loss weights where 0 is allowed: it turns the option off."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,11 @@ class ModelConfig:
     pointer_sigma: float = 0.02
     """pc_position "pointer": width (metres) of the Gaussian over the tokens' distances to the
     target that the pointer's cross-entropy aims at."""
+    pointer_radius: float = 0.0
+    """pc_position "pointer": 0 takes the anchor as the softmax-weighted mean of every token's
+    position; > 0 restricts that softmax to the tokens within this many metres of the top-scoring
+    token, in training and prediction alike.  A pointer split between two cubes then anchors on
+    one of them, not between them."""
     rotation_schedule: str = "cosine"
     """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
     diffusion_prediction: str = "epsilon"
@@ -144,7 +151,7 @@ class ModelConfig:
         for f in fields(self):
             if f.type not in ("int", "float"):
                 continue
-            if f.name.endswith("_weight"):  # a loss weight may be 0 (ablations)
+            if f.name.endswith("_weight") or f.name in ZERO_MEANS_OFF:  # a loss weight may be 0 (ablations)
                 check(getattr(self, f.name) >= 0, f.name, "must be >= 0")
             else:
                 check(getattr(self, f.name) > 0, f.name, "must be > 0")
@@ -164,6 +171,7 @@ class ModelConfig:
         check(self.position_schedule in SCHEDULES, "position_schedule", f"must be one of {SCHEDULES}")
         check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
         check(self.pc_position in POSITIONS, "pc_position", f"must be one of {POSITIONS}")
+        check(self.pointer_radius <= 1.0, "pointer_radius", "must be in [0, 1] metres")
         check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
               f"must be one of {PREDICTIONS}")
         check(self.pc_position != "pointer" or self.diffusion_prediction == "sample", "pc_position",

@@ -17,7 +17,8 @@
            rotation, L1 losses weighted 30:20 (paper Table 7); gripper open and ignore-collision
            from a separate head (a learned query at the gripper), BCE.
         -> pc_position "pointer": the clean position is the attention-weighted mean of
-           the scene tokens' positions (the gripper's among them) plus a regressed offset,
+           the scene tokens' positions (the gripper's among them; with pointer_radius, of those
+           near the top-scoring token only) plus a regressed offset,
            and a cross-entropy pulls the weights towards the tokens nearest the target
            (Act3D's choice among points, as one soft step): positions are found where the
            scene is, not regressed across the workspace.
@@ -163,7 +164,7 @@ class PointCloudPolicy(Policy):
         pos, logits = self.pos_head(q), None
         if self.cfg.pc_position == "pointer":
             logits = self._pointer_logits(q, c)
-            anchor = (logits.softmax(-1)[..., None] * c["pos"]).sum(1, keepdim=True)  # (B, 1, 3) world
+            anchor = (self._anchor_weights(logits, c)[..., None] * c["pos"]).sum(1, keepdim=True)  # (B, 1, 3)
             # the offset is read by a query that sits at the chosen point: its attention sees the
             # scene relative to the anchor, as a coarse-to-fine step does
             r = self.refine_block(q[:, None], anchor, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
@@ -176,6 +177,15 @@ class PointCloudPolicy(Policy):
         k = self.point_key(c["ctx"])
         logits = (k @ self.point_query(q)[:, :, None])[..., 0] / k.shape[-1] ** 0.5
         return logits.masked_fill(~c["mask"], float("-inf"))
+
+    def _anchor_weights(self, logits: Tensor, c: dict[str, Tensor]) -> Tensor:
+        """The pointer's weights (B, N) over the context tokens: the softmax of ``logits``, or with
+        ``cfg.pointer_radius`` > 0 the softmax over the tokens near the top-scoring one."""
+        if self.cfg.pointer_radius <= 0:
+            return logits.softmax(-1)
+        top = logits.argmax(-1)[:, None, None].expand(-1, 1, 3)
+        near = (c["pos"] - c["pos"].gather(1, top)).norm(dim=-1) <= self.cfg.pointer_radius
+        return logits.masked_fill(~near, float("-inf")).softmax(-1)
 
     def _pointer_loss(self, logits: Tensor, c: dict[str, Tensor], target: Tensor) -> Tensor:
         """Cross-entropy from the pointer's logits to a Gaussian over each token's distance to the
