@@ -90,6 +90,7 @@ model:
   sampling_steps: 10
   diffusion_prediction: sample
   pc_position: pointer
+  pointer_radius: 0.06
   voxel_adapter_width: 8
   hypernet_steps: 8
   hypernet_rank: 8

@@ -54,6 +54,7 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   sampling_steps: 10
   diffusion_prediction: sample  # paper/3DDA: epsilon; at 1500 steps epsilon did not learn (see README)
   pc_position: pointer     # a choice among scene points + offset; regressing across the workspace missed long moves by 8 cm (docs/experiments.md)
+  pointer_radius: 0.06     # anchor among the tokens near the top-scoring one, not between two cubes (docs/experiments.md)
   voxel_adapter_width: 8   # HyperTASR 3D UNet 8-16-32-64; at 16 the distill ablation ran x1.36 its baseline (make bench)
   hypernet_steps: 8
   hypernet_rank: 8
