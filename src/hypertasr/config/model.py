@@ -151,7 +151,7 @@ class ModelConfig:
         for f in fields(self):
             if f.type not in ("int", "float"):
                 continue
-            if f.name.endswith("_weight") or f.name in ZERO_MEANS_OFF:  # a loss weight may be 0 (ablations)
+            if f.name.endswith("_weight") or f.name in ZERO_MEANS_OFF:  # 0: a loss weight's ablation, or off
                 check(getattr(self, f.name) >= 0, f.name, "must be >= 0")
             else:
                 check(getattr(self, f.name) > 0, f.name, "must be > 0")

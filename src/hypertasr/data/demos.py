@@ -18,6 +18,7 @@ import logging
 import shutil
 from collections.abc import Sequence
 from dataclasses import asdict, replace
+from itertools import pairwise
 from pathlib import Path
 
 from mani_skill.utils.wrappers.record import RecordEpisode
@@ -39,8 +40,7 @@ def demo_seeds(params: DemoParams):
 
 def longest_move(targets: Sequence[PlannerTarget]) -> int:
     """Control steps of the longest planner call (each target's step is when its call finished)."""
-    steps = [t.step for t in targets]
-    return max((b - a for a, b in zip([0, *steps], steps, strict=False)), default=0)
+    return max((b - a for a, b in pairwise([0, *(t.step for t in targets)])), default=0)
 
 
 def record_demos(env, task: str, params: DemoParams) -> tuple[list[dict], list[dict]]:
