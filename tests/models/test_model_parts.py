@@ -252,19 +252,3 @@ def test_pointer_needs_the_sample_prediction(tiny_cfg):
 
     with pytest.raises(ParamsError, match="model.pc_position"):
         dataclasses.replace(tiny_cfg, pc_position="pointer", diffusion_prediction="epsilon").validate("model")
-
-
-def test_pointer_vertical_weight_aims_under_a_target_in_the_air():
-    """A target 10 cm above token 0, with token 1 on the same height 6 cm to the side: the
-    Euclidean aim (weight 1) prefers token 1, a vertical weight of 0.25 the token under it."""
-    import types
-
-    from hypertasr.models.pointcloud_policy import PointCloudPolicy
-
-    c = {"pos": torch.tensor([[[0.0, 0.0, 0.0], [0.06, 0.0, 0.1]]]), "mask": torch.tensor([[True, True]])}
-    target = torch.tensor([[0.0, 0.0, 0.1]])
-    at = torch.tensor([[[8.0, -8.0]], [[-8.0, 8.0]]])  # logits sure of token 0, then of token 1
-    for weight, best in ((1.0, 1), (0.25, 0)):
-        fake = types.SimpleNamespace(cfg=types.SimpleNamespace(pointer_sigma=0.02, pointer_vertical_weight=weight))
-        loss = [PointCloudPolicy._pointer_loss(fake, at[k], c, target) for k in range(2)]
-        assert loss[best] < loss[1 - best]

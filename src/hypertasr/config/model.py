@@ -90,11 +90,6 @@ class ModelConfig:
     pointer_sigma: float = 0.02
     """pc_position "pointer": width (metres) of the Gaussian over the tokens' distances to the
     target that the pointer's cross-entropy aims at."""
-    pointer_vertical_weight: float = 1.0
-    """pc_position "pointer": how much a token's height difference to the target counts in the
-    distance that the pointer's cross-entropy aims by: 1 is the Euclidean distance; below 1 a
-    target in the air (a pre-grasp, a carry above a goal) is aimed at the surface under it rather
-    than at whichever token is nearest in 3D, and the offset adds the height."""
     pointer_radius: float = 0.0
     """pc_position "pointer": 0 takes the anchor as the softmax-weighted mean of every token's
     position; > 0 restricts that softmax to the tokens within this many metres of the top-scoring

@@ -190,8 +190,7 @@ class PointCloudPolicy(Policy):
     def _pointer_loss(self, logits: Tensor, c: dict[str, Tensor], target: Tensor) -> Tensor:
         """Cross-entropy from the pointer's logits to a Gaussian over each token's distance to the
         world ``target`` (B, 3): the nearest tokens carry the most weight."""
-        diff = c["pos"] - target[:, None]
-        d2 = diff[..., :2].square().sum(-1) + (self.cfg.pointer_vertical_weight * diff[..., 2]).square()
+        d2 = (c["pos"] - target[:, None]).square().sum(-1)
         aim = (-d2 / (2 * self.cfg.pointer_sigma ** 2)).masked_fill(~c["mask"], float("-inf")).softmax(-1)
         logp = logits.log_softmax(-1).masked_fill(~c["mask"], 0.0)
         return -(aim * logp).sum(-1).mean()
