@@ -180,10 +180,10 @@ def test_point_cloud_positions_are_relative_to_the_gripper(tiny_cfg, tiny_backbo
     assert not torch.allclose(absolute._action_pos(target + 0.05, grip + 0.05), absolute._action_pos(target, grip))
 
 
-def _pointer_policy(tiny_cfg, tiny_backbone):
+def _pointer_policy(tiny_cfg, tiny_backbone, position="pointer"):
     import dataclasses
 
-    cfg = dataclasses.replace(tiny_cfg, pc_position="pointer", diffusion_prediction="sample")
+    cfg = dataclasses.replace(tiny_cfg, pc_position=position, diffusion_prediction="sample")
     torch.manual_seed(0)
     return build_policy(get_variant("3dda"), cfg, backbone=tiny_backbone)
 
@@ -233,7 +233,7 @@ def test_pointer_radius_anchors_on_one_cluster_not_between_two():
     from hypertasr.models.pointcloud_policy import PointCloudPolicy
 
     pos = torch.tensor([[[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.3, 0.0, 0.0], [0.31, 0.0, 0.0], [9.0, 9.0, 9.0]]])
-    c = {"pos": pos, "mask": torch.tensor([[True, True, True, True, False]])}
+    c = {"cand_pos": pos, "cand_mask": torch.tensor([[True, True, True, True, False]])}
     logits = torch.tensor([[1.0, 1.0, 1.1, 1.0, float("-inf")]])
     anchor = {}
     for radius in (0.0, 0.05):
@@ -252,3 +252,46 @@ def test_pointer_needs_the_sample_prediction(tiny_cfg):
 
     with pytest.raises(ParamsError, match="model.pc_position"):
         dataclasses.replace(tiny_cfg, pc_position="pointer", diffusion_prediction="epsilon").validate("model")
+
+
+def test_ghost_grid_covers_the_workspace():
+    from hypertasr.models.ghost import ghost_grid
+
+    bounds = (-0.4, -0.3, 0.0, 0.2, 0.3, 0.6)
+    g = ghost_grid(bounds, 4)
+    assert g.shape == (64, 3)
+    lo, hi = torch.tensor(bounds[:3]), torch.tensor(bounds[3:])
+    assert torch.allclose(g.amin(0), lo + 0.075) and torch.allclose(g.amax(0), hi - 0.075)
+    # every point of the workspace is within half a cell's diagonal of a ghost point
+    p = lo + torch.rand(500, 3, generator=torch.Generator().manual_seed(0)) * (hi - lo)
+    assert torch.cdist(p, g).amin(-1).max() <= (0.15 * 3 ** 0.5 / 2) + 1e-6
+
+
+def test_ghost_points_give_a_target_in_the_air_a_candidate_near_it(tiny_cfg, tiny_backbone, tiny_batch):
+    """A target far above every scene token: with "ghost", a candidate lies within half a grid
+    cell of it, and the pointer's loss, logits, gradients and prediction cover the ghost points."""
+    from hypertasr.models.ghost import GHOST_PER_AXIS
+
+    policy = _pointer_policy(tiny_cfg, tiny_backbone, "ghost")
+    c = policy._context(tiny_batch)
+    n_scene, n_ghost = c["pos"].shape[1], GHOST_PER_AXIS ** 3
+    assert c["cand_pos"].shape[1] == n_scene + n_ghost and c["cand_mask"][:, n_scene:].all()
+    lo, hi = torch.tensor(tiny_cfg.scene_bounds[:3]), torch.tensor(tiny_cfg.scene_bounds[3:])
+    target = torch.stack([(lo + hi) / 2 * torch.tensor([1.0, 1.0, 0.0]) + hi * torch.tensor([0.0, 0.0, 0.9])] * 2)
+    cell = ((hi - lo) / GHOST_PER_AXIS).norm() / 2
+    assert (torch.cdist(target[:, None], c["cand_pos"])[:, 0].amin(-1) <= cell + 1e-6).all()
+    out, logits = policy._denoise(torch.zeros(2, 9), torch.full((2,), 99), c)
+    assert logits.shape == c["cand_mask"].shape and torch.isfinite(logits[:, n_scene:]).all()
+    losses = policy.compute_loss(tiny_batch)
+    losses["total"].backward()
+    assert policy.ghost_query.grad.abs().sum() > 0
+    pred = policy.predict(tiny_batch)
+    assert ((pred["position"] >= lo) & (pred["position"] <= hi)).all()
+
+
+def test_ghost_leaves_the_pointer_weights_unchanged(tiny_cfg, tiny_backbone):
+    """The ghost modules are created after the others: the shared parameters' initial values are
+    the pointer's, so adding the choice changed no existing run."""
+    pointer = _pointer_policy(tiny_cfg, tiny_backbone, "pointer").state_dict()
+    ghost = _pointer_policy(tiny_cfg, tiny_backbone, "ghost").state_dict()
+    assert set(ghost) - set(pointer) and all(torch.equal(pointer[k], ghost[k]) for k in pointer)

@@ -13,7 +13,9 @@ from hypertasr.config.schema import checker
 
 SCHEDULES = ("scaled_linear", "cosine")
 PREDICTIONS = ("epsilon", "sample")
-POSITIONS = ("relative", "absolute", "pointer")
+POSITIONS = ("relative", "absolute", "pointer", "ghost")
+POINTERS = ("pointer", "ghost")
+"""The pc_position choices that choose among candidate points (a pointer) plus an offset."""
 ZERO_MEANS_OFF = ("pointer_radius",)
 """Numeric fields besides the loss weights where 0 is allowed: it turns the option off."""
 
@@ -86,7 +88,10 @@ class ModelConfig:
     "pointer": the denoiser's clean position is a soft choice among the scene tokens' positions
     (and the gripper's) plus a regressed offset from the chosen point, as Act3D chooses among
     points, trained with a cross-entropy towards the tokens nearest the target (needs
-    diffusion_prediction "sample"; the noisy action is relative to the gripper, as "relative")."""
+    diffusion_prediction "sample"; the noisy action is relative to the gripper, as "relative").
+    "ghost": "pointer" whose candidates also include Act3D's ghost points, a fixed grid over
+    scene_bounds (``models.ghost.GHOST_PER_AXIS`` per axis) featurised by relative attention to
+    the scene, so that a target in the air or hidden from the view has a candidate near it."""
     pointer_sigma: float = 0.02
     """pc_position "pointer": width (metres) of the Gaussian over the tokens' distances to the
     target that the pointer's cross-entropy aims at."""
@@ -174,6 +179,6 @@ class ModelConfig:
         check(self.pointer_radius <= 1.0, "pointer_radius", "must be in [0, 1] metres")
         check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
               f"must be one of {PREDICTIONS}")
-        check(self.pc_position != "pointer" or self.diffusion_prediction == "sample", "pc_position",
-              '"pointer" predicts the clean position: it needs diffusion_prediction "sample"')
+        check(self.pc_position not in POINTERS or self.diffusion_prediction == "sample", "pc_position",
+              f'{self.pc_position!r} predicts the clean position: it needs diffusion_prediction "sample"')
         check(self.hypernet_rank <= 32, "hypernet_rank", "must be <= 32")

@@ -22,6 +22,10 @@
            and a cross-entropy pulls the weights towards the tokens nearest the target
            (Act3D's choice among points, as one soft step): positions are found where the
            scene is, not regressed across the workspace.
+        -> pc_position "ghost": the pointer's candidates are the scene tokens and Act3D's ghost
+           points, a fixed grid over the workspace whose features come from relative attention to
+           the scene tokens (and the language): a target in the air, or one the view hides under
+           the arm, has a candidate within half a grid cell, not only the surface 8-10 cm away.
 
 ``predict`` runs ``cfg.sampling_steps`` deterministic DDIM steps from noise
 drawn with torch's global generator, so it is reproducible given the seed.
@@ -33,8 +37,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from hypertasr.config.model import ModelConfig
+from hypertasr.config.model import POINTERS, ModelConfig
 from hypertasr.models.diffusion import NoiseSchedule, ddim_timesteps
+from hypertasr.models.ghost import ghost_grid
 from hypertasr.models.layers import MLP, TransformerLayer, sinusoidal_embedding
 from hypertasr.models.policy import FrozenBackbone, Policy, ProgressEmbedding
 from hypertasr.models.rotation import quat_to_rot6d, rot6d_to_quat
@@ -91,7 +96,7 @@ class PointCloudPolicy(Policy):
         self.denoise_layers = nn.ModuleList(
             _CrossBlock(d, h, self_attention=False) for _ in range(cfg.pc_denoise_layers))
         self.pos_head = MLP(d, d, 3)
-        if cfg.pc_position == "pointer":
+        if cfg.pc_position in POINTERS:
             self.point_query = nn.Linear(d, d)
             self.point_key = nn.Linear(d, d)
             self.refine_block = _CrossBlock(d, h, self_attention=False)
@@ -101,6 +106,10 @@ class PointCloudPolicy(Policy):
         self.state_head = MLP(d, d, 2)  # logits: open, ignore-collision
         self.pos_noise = NoiseSchedule(cfg.position_schedule, cfg.diffusion_timesteps)
         self.rot_noise = NoiseSchedule(cfg.rotation_schedule, cfg.diffusion_timesteps)
+        if cfg.pc_position == "ghost":  # created last: the other choices' initial weights stay as they were
+            self.ghost_query = nn.Parameter(torch.randn(1, 1, d) * 0.02)
+            self.ghost_block = _CrossBlock(d, h, self_attention=False)
+            self.register_buffer("ghost_pos", ghost_grid(cfg.scene_bounds), persistent=False)
 
     # -- coordinates -------------------------------------------------------------
     def _norm_pos(self, p: Tensor) -> Tensor:
@@ -149,12 +158,27 @@ class PointCloudPolicy(Policy):
         lang_mask = batch["lang_mask"].bool()
         for layer in self.scene_layers:
             ctx = layer(ctx, pos, None, None, mask, lang, lang_mask)
-        return {"ctx": ctx, "pos": pos, "mask": mask, "lang": lang, "lang_mask": lang_mask,
-                "prop": prop, "grip_pos": grip[:, None, :3]}
+        c = {"ctx": ctx, "pos": pos, "mask": mask, "lang": lang, "lang_mask": lang_mask,
+             "prop": prop, "grip_pos": grip[:, None, :3], "cand": ctx, "cand_pos": pos, "cand_mask": mask}
+        if self.cfg.pc_position == "ghost":
+            c.update(self._ghosts(c))
+        return c
+
+    def _ghosts(self, c: dict[str, Tensor]) -> dict[str, Tensor]:
+        """The pointer's candidates with the ghost points: each is a learned query at its grid
+        position that attends to the scene tokens (relative positions) and the language."""
+        b, d = c["ctx"].shape[0], self.cfg.pc_dim
+        g_pos = self.ghost_pos.to(c["pos"].dtype)[None].expand(b, -1, -1)
+        g = self.ghost_block(self.ghost_query.expand(b, g_pos.shape[1], d), g_pos, c["ctx"], c["pos"],
+                             c["mask"], c["lang"], c["lang_mask"])
+        ones = torch.ones(g.shape[:2], dtype=torch.bool, device=g.device)
+        return {"cand": torch.cat([c["ctx"], g], 1), "cand_pos": torch.cat([c["pos"], g_pos], 1),
+                "cand_mask": torch.cat([c["mask"], ones], 1)}
 
     def _denoise(self, x: Tensor, t: Tensor, c: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
         """Noisy action (B, 9) at timesteps (B,) -> the prediction (B, 9) (noise or clean action)
-        and, for the pointer, its logits over the context tokens (B, N)."""
+        and, for the pointer, its logits over the candidates (B, N): the context tokens, and with
+        "ghost" the ghost points after them."""
         temb = self.time_emb(sinusoidal_embedding(t, self.cfg.pc_dim))
         q = (self.action_in(x) + temb)[:, None] + c["prop"]
         q_pos = self._world_pos(x[:, None, :3], c["grip_pos"])  # the query sits at its noisy position
@@ -162,9 +186,9 @@ class PointCloudPolicy(Policy):
             q = layer(q, q_pos, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
         q = q[:, 0]
         pos, logits = self.pos_head(q), None
-        if self.cfg.pc_position == "pointer":
+        if self.cfg.pc_position in POINTERS:
             logits = self._pointer_logits(q, c)
-            anchor = (self._anchor_weights(logits, c)[..., None] * c["pos"]).sum(1, keepdim=True)  # (B, 1, 3)
+            anchor = (self._anchor_weights(logits, c)[..., None] * c["cand_pos"]).sum(1, keepdim=True)  # (B, 1, 3)
             # the offset is read by a query that sits at the chosen point: its attention sees the
             # scene relative to the anchor, as a coarse-to-fine step does
             r = self.refine_block(q[:, None], anchor, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
@@ -173,26 +197,26 @@ class PointCloudPolicy(Policy):
         return torch.cat([pos, self.rot_head(q)], dim=-1), logits
 
     def _pointer_logits(self, q: Tensor, c: dict[str, Tensor]) -> Tensor:
-        """Query (B, D) -> logits (B, N) over the context tokens; masked tokens get -inf."""
-        k = self.point_key(c["ctx"])
+        """Query (B, D) -> logits (B, N) over the candidates; masked ones get -inf."""
+        k = self.point_key(c["cand"])
         logits = (k @ self.point_query(q)[:, :, None])[..., 0] / k.shape[-1] ** 0.5
-        return logits.masked_fill(~c["mask"], float("-inf"))
+        return logits.masked_fill(~c["cand_mask"], float("-inf"))
 
     def _anchor_weights(self, logits: Tensor, c: dict[str, Tensor]) -> Tensor:
-        """The pointer's weights (B, N) over the context tokens: the softmax of ``logits``, or with
-        ``cfg.pointer_radius`` > 0 the softmax over the tokens near the top-scoring one."""
+        """The pointer's weights (B, N) over the candidates: the softmax of ``logits``, or with
+        ``cfg.pointer_radius`` > 0 the softmax over the candidates near the top-scoring one."""
         if self.cfg.pointer_radius <= 0:
             return logits.softmax(-1)
         top = logits.argmax(-1)[:, None, None].expand(-1, 1, 3)
-        near = (c["pos"] - c["pos"].gather(1, top)).norm(dim=-1) <= self.cfg.pointer_radius
+        near = (c["cand_pos"] - c["cand_pos"].gather(1, top)).norm(dim=-1) <= self.cfg.pointer_radius
         return logits.masked_fill(~near, float("-inf")).softmax(-1)
 
     def _pointer_loss(self, logits: Tensor, c: dict[str, Tensor], target: Tensor) -> Tensor:
         """Cross-entropy from the pointer's logits to a Gaussian over each token's distance to the
-        world ``target`` (B, 3): the nearest tokens carry the most weight."""
-        d2 = (c["pos"] - target[:, None]).square().sum(-1)
-        aim = (-d2 / (2 * self.cfg.pointer_sigma ** 2)).masked_fill(~c["mask"], float("-inf")).softmax(-1)
-        logp = logits.log_softmax(-1).masked_fill(~c["mask"], 0.0)
+        world ``target`` (B, 3): the nearest candidates carry the most weight."""
+        d2 = (c["cand_pos"] - target[:, None]).square().sum(-1)
+        aim = (-d2 / (2 * self.cfg.pointer_sigma ** 2)).masked_fill(~c["cand_mask"], float("-inf")).softmax(-1)
+        logp = logits.log_softmax(-1).masked_fill(~c["cand_mask"], 0.0)
         return -(aim * logp).sum(-1).mean()
 
     def _state_logits(self, c: dict[str, Tensor]) -> Tensor:
