@@ -190,6 +190,12 @@ train_runs:
     3dda_transformer-0:
       variant: 3dda_transformer
       seed: 0
+    3dda_transformer-1:
+      variant: 3dda_transformer
+      seed: 1
+    3dda_transformer-2:
+      variant: 3dda_transformer
+      seed: 2
     3dda_hypertasr-0:
       variant: 3dda_hypertasr
       seed: 0
@@ -202,6 +208,12 @@ train_runs:
     3dda_hypertasr_tau-0:
       variant: 3dda_hypertasr_tau
       seed: 0
+    3dda_hypertasr_tau-1:
+      variant: 3dda_hypertasr_tau
+      seed: 1
+    3dda_hypertasr_tau-2:
+      variant: 3dda_hypertasr_tau
+      seed: 2
     3dda_hypertasr_theta_omega-0:
       variant: 3dda_hypertasr_theta_omega
       seed: 0
