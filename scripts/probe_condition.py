@@ -1,0 +1,85 @@
+"""How much a trained policy uses one of its condition inputs: the offline hit rate on the held-out
+validation samples with the sample's own input, and with the input taken from another validation
+sample: of the same task (``--scope task``: one fixed permutation per task) or of any task
+(``--scope all``), drawn from ``--seed``.
+
+A diagnostic beside the ``offline@`` stage, not a stage: it reads ``params.yaml``, the validation
+keyposes, the frozen encoders and ``runs/train/<run>``, and prints one line per run.  With the
+sample's own input its hit rate is the mean of the run's ``runs/offline/<run>/samples.csv``.
+
+    python scripts/probe_condition.py 3dda_hypertasr-0 gnfactor_hypertasr-0 --input psi
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from hypertasr.config import load_params
+from hypertasr.data.dataset import KeyposeDataset, build_dataset
+from hypertasr.encoders.frozen import load_frozen_encoders
+from hypertasr.eval.offline import predict_samples, score
+from hypertasr.eval.policy_adapter import load_trained_policy
+from hypertasr.models.hypertasr.condition import CONDITION_KEYS
+
+
+class SwappedInput:
+    """``dataset`` with batch key ``key`` of sample i read from sample ``perm[i]``."""
+
+    def __init__(self, dataset: KeyposeDataset, key: str, perm: np.ndarray) -> None:
+        self.dataset, self.key, self.perm = dataset, key, perm
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def task_range(self, task: str) -> range:
+        return self.dataset.task_range(task)
+
+    def get_batch(self, indices: Sequence[int]) -> dict[str, Tensor]:
+        batch = self.dataset.get_batch(indices)
+        batch[self.key] = self.dataset.get_batch([int(self.perm[i]) for i in indices])[self.key]
+        return batch
+
+
+def permutation(dataset: KeyposeDataset, tasks: Sequence[str], scope: str, seed: int) -> np.ndarray:
+    """Sample i reads its input from sample ``perm[i]``: of the same task, or of any task."""
+    rng = np.random.default_rng(seed)
+    if scope == "all":
+        return rng.permutation(len(dataset))
+    perm = np.arange(len(dataset))
+    for task in tasks:
+        idx = np.asarray(dataset.task_range(task))
+        perm[idx] = rng.permutation(idx)
+    return perm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="+", help="trained runs, <variant>-<seed> (runs/train/<run>)")
+    parser.add_argument("--input", choices=sorted(CONDITION_KEYS), default="psi", help="condition input to swap")
+    parser.add_argument("--scope", choices=("task", "all"), default="task",
+                        help="take the input from a sample of the same task, or of any task")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the permutation")
+    args = parser.parse_args()
+
+    params = load_params("params.yaml")
+    torch.set_num_threads(1)
+    backbone, progress = load_frozen_encoders("data/encoders")
+    dataset = build_dataset(params, progress, "data/val/keyposes", "data/language")
+    swapped = SwappedInput(dataset, CONDITION_KEYS[args.input],
+                           permutation(dataset, params.tasks, args.scope, args.seed))
+    for run in args.runs:
+        variant = run.rsplit("-", 1)[0]
+        policy = load_trained_policy(params, variant, f"runs/train/{run}", backbone, torch.device("cpu"))
+        rates = [100 * float(np.mean(score(predict_samples(policy, d, progress=False), params.offline)["hit"]))
+                 for d in (dataset, swapped)]
+        print(f"{run}: hit rate {rates[0]:.1f}% with its own {args.input}, "
+              f"{rates[1]:.1f}% with another sample's, scope {args.scope} ({rates[1] - rates[0]:+.1f} points)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
