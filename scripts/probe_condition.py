@@ -4,8 +4,8 @@ sample: of the same task (``--scope task``: one fixed permutation per task) or o
 (``--scope all``), drawn from ``--seed``.
 
 A diagnostic beside the ``offline@`` stage, not a stage: it reads ``params.yaml``, the validation
-keyposes, the frozen encoders and ``runs/train/<run>``, and prints one line per run.  With the
-sample's own input its hit rate is the mean of the run's ``runs/offline/<run>/samples.csv``.
+keyposes, the frozen encoders, ``runs/train/<run>`` and, for the hit rate with the sample's own
+input, the ``offline@<run>`` stage's ``runs/offline/<run>/samples.csv``; it prints one line per run.
 
     python scripts/probe_condition.py 3dda_hypertasr-0 gnfactor_hypertasr-0 --input psi
 """
@@ -13,7 +13,10 @@ sample's own input its hit rate is the mean of the run's ``runs/offline/<run>/sa
 from __future__ import annotations
 
 import argparse
+import csv
+import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -57,6 +60,16 @@ def permutation(dataset: KeyposeDataset, tasks: Sequence[str], scope: str, seed:
     return perm
 
 
+def own_hit_rate(run: str) -> float:
+    """The ``offline@<run>`` stage's hit rate over all validation samples, in percent."""
+    path = Path("runs/offline") / run / "samples.csv"
+    if not path.exists():
+        sys.exit(f"error: {path} is missing; run `dvc repro offline@{run}` first")
+    with path.open() as f:
+        hits = [int(row["hit"]) for row in csv.DictReader(f)]
+    return 100 * sum(hits) / len(hits)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", nargs="+", help="trained runs, <variant>-<seed> (runs/train/<run>)")
@@ -67,18 +80,22 @@ def main() -> None:
     args = parser.parse_args()
 
     params = load_params("params.yaml")
+    unknown = [r for r in args.runs if r not in params.train_runs.runs]
+    if unknown:
+        parser.error(f"unknown runs {unknown}; train_runs.runs has: {', '.join(params.train_runs.runs)}")
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders("data/encoders")
     dataset = build_dataset(params, progress, "data/val/keyposes", "data/language")
     swapped = SwappedInput(dataset, CONDITION_KEYS[args.input],
                            permutation(dataset, params.tasks, args.scope, args.seed))
     for run in args.runs:
-        variant = run.rsplit("-", 1)[0]
+        own = own_hit_rate(run)
+        variant = params.train_runs.runs[run].variant
         policy = load_trained_policy(params, variant, f"runs/train/{run}", backbone, torch.device("cpu"))
-        rates = [100 * float(np.mean(score(predict_samples(policy, d, progress=False), params.offline)["hit"]))
-                 for d in (dataset, swapped)]
-        print(f"{run}: hit rate {rates[0]:.1f}% with its own {args.input}, "
-              f"{rates[1]:.1f}% with another sample's, scope {args.scope} ({rates[1] - rates[0]:+.1f} points)", flush=True)
+        hits = score(predict_samples(policy, swapped, progress=False), params.offline)["hit"]
+        other = 100 * float(np.mean(hits))
+        print(f"{run}: hit rate {own:.1f}% with its own {args.input}, {other:.1f}% with another "
+              f"sample's, scope {args.scope} ({other - own:+.1f} points)", flush=True)
 
 
 if __name__ == "__main__":
