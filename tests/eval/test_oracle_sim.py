@@ -141,3 +141,22 @@ def test_closed_command_is_the_demonstrators(demo_data):
             grip = f["traj_0"]["actions"][:, -1]
         expected = DEMO_CLOSED_COMMAND.get(task, DEFAULT_CLOSED_COMMAND)
         assert float(grip.min()) == pytest.approx(expected, abs=1e-6), task
+
+
+def test_an_empty_plan_is_a_move_with_no_motion(demo_data, monkeypatch):
+    """mplib can answer "Success" with no waypoints (the arm is at the goal's joint configuration,
+    though the TCP check said not): that is a move with no motion, not a crash."""
+    from hypertasr.eval.maniskill_env import ManiSkillEvalEnv
+
+    env = ManiSkillEvalEnv("stack_cube", image_size=IMAGE_SIZE)
+    try:
+        obs = env.reset(3)
+        monkeypatch.setattr(env, "_plan", lambda goal, here, ignore: (
+            {"position": np.zeros((0, 7))}, "screw", "", "Success"))
+        before = env._steps()
+        move = env.move_to(np.array([*(obs.gripper_pose[:3] + [0.05, 0.0, -0.05]), *obs.gripper_pose[3:]]),
+                           ignore_collision=True)
+        assert move.ok and move.planner == "none" and move.steps == 0, move
+        assert env._steps() == before
+    finally:
+        env.close()

@@ -138,12 +138,14 @@ def test_proprio_is_continuous_where_the_quaternion_flips_sign():
 
 
 def test_voxel_positions_have_sub_voxel_precision(tiny_cfg, tiny_backbone, tiny_batch):
-    """The decoded position is the voxel centre plus the offset head's value there, and the
-    offset loss compares that head with where the target lies inside its voxel."""
+    """Decoding the argmax voxel alone (decode_radius 0), the position is the voxel centre plus
+    the offset head's value there, and the offset loss compares that head with where the target
+    lies inside its voxel."""
     from hypertasr.models.voxelize import unflatten_voxel_index, voxel_to_world, world_to_voxel
 
     torch.manual_seed(0)
     policy = build_policy(get_variant("gnfactor"), tiny_cfg, tiny_backbone).eval()
+    policy.decode_radius = 0
     with torch.no_grad():
         policy.offset.weight.zero_()
         policy.offset.bias.copy_(torch.tensor([0.0, 10.0, -10.0]))  # tanh -> 0, +1, -1: offsets 0, +0.5, -0.5
@@ -295,3 +297,34 @@ def test_ghost_leaves_the_pointer_weights_unchanged(tiny_cfg, tiny_backbone):
     pointer = _pointer_policy(tiny_cfg, tiny_backbone, "pointer").state_dict()
     ghost = _pointer_policy(tiny_cfg, tiny_backbone, "ghost").state_dict()
     assert set(ghost) - set(pointer) and all(torch.equal(pointer[k], ghost[k]) for k in pointer)
+
+
+def test_local_soft_argmax_weighs_the_window_around_the_argmax_only():
+    from hypertasr.models.voxel_policy import local_soft_argmax
+    from hypertasr.models.voxelize import flat_voxel_index
+
+    v = 6
+    pos = torch.randn(2, v ** 3, 3)
+    heat = torch.full((2, v ** 3), -30.0)
+    a, b, far = (torch.tensor(i) for i in ([2, 2, 2], [2, 3, 2], [5, 5, 5]))
+    heat[:, flat_voxel_index(a, v)] = 5.0
+    heat[:, flat_voxel_index(b, v)] = 5.0 - np.log(3.0)  # a third of a's weight
+    heat[:, flat_voxel_index(far, v)] = 4.9  # outside the window: no weight
+    fa, fb = flat_voxel_index(a, v), flat_voxel_index(b, v)
+    got = local_soft_argmax(heat, pos, v, radius=1)
+    torch.testing.assert_close(got, 0.75 * pos[:, fa] + 0.25 * pos[:, fb], atol=1e-5, rtol=0)
+    torch.testing.assert_close(local_soft_argmax(heat, pos, v, radius=0), pos[:, fa])
+    # at the grid's corner the window is cut, not wrapped
+    corner = torch.full((1, v ** 3), -30.0)
+    corner[0, 0] = 5.0
+    out = local_soft_argmax(corner, pos[:1], v, radius=2)
+    assert torch.isfinite(out).all()
+    torch.testing.assert_close(out, pos[:1, 0], atol=1e-5, rtol=0)
+
+
+def test_voxel_policy_rejects_a_negative_decode_radius():
+    from hypertasr.config.model import ModelConfig
+    from hypertasr.models.voxel_policy import VoxelPolicy
+
+    with pytest.raises(ValueError, match="decode_radius"):
+        VoxelPolicy(ModelConfig(), torch.nn.Identity(), decode_radius=-1)

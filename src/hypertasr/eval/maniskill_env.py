@@ -293,8 +293,11 @@ class ManiSkillEvalEnv:
         if plan is None:
             self.last_move = MoveResult(ok=False, reason=reason, planner=name, detail=detail)
             return self.last_move
-        t = time.perf_counter()
         path = plan["position"]
+        if len(path) == 0:  # mplib's "Success" with no waypoints: the arm is at the goal's joints
+            self.last_move = MoveResult(ok=True, planner="none", detail=f"{name}: empty path")
+            return self.last_move
+        t = time.perf_counter()
         for q in path:
             self._step(q)
         self._arm_target = np.asarray(path[-1], dtype=np.float64).copy()

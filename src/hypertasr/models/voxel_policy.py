@@ -8,6 +8,9 @@
           -> translation heatmap over V^3 (cross-entropy) and the target's offset
              inside its voxel (L1; sub-voxel precision, as C2F-ARM's refinement buys),
              rotation 3 x 72 bins, gripper open and ignore-collision (2-way each)
+    predict: the position is a local soft-argmax, the heatmap-weighted mean of voxel
+             centres plus offsets in a (2r + 1)^3 window around the argmax voxel
+             (``DECODE_RADIUS``), not the argmax voxel alone as in PerAct.
     optional: volumetric renderer distilling RGB + frozen 2D features from z*_t.
 """
 
@@ -36,7 +39,34 @@ from hypertasr.models.voxelize import (
     world_to_voxel,
 )
 
-__all__ = ["VoxelEncoder", "VoxelPerceiver", "VoxelPolicy"]
+__all__ = ["DECODE_RADIUS", "VoxelEncoder", "VoxelPerceiver", "VoxelPolicy", "local_soft_argmax"]
+
+DECODE_RADIUS = 2
+"""Chebyshev radius, in voxels, of ``predict``'s local soft-argmax window; 0 decodes the argmax
+voxel alone (PerAct).  On the default profile's held-out validation demos, 2 raised gnfactor's
+offline hit rate from 28.5% to 45.0% and gnfactor_hypertasr's from 34.6% to 51.5% (means over 3
+training runs; 1: 41.5% and 50.7%, 3: 45.7% and 51.1%, the whole grid: 37.4% and 46.0%;
+docs/experiments.md, 2026-12-20 (night)).  The argmax voxel is right in 27-33% of those samples
+and a neighbour in 44-47%, so the probability the heatmap puts on the neighbours carries the
+sub-voxel position that the per-voxel offsets do not learn."""
+
+
+def local_soft_argmax(heat: Tensor, positions: Tensor, voxel_size: int, radius: int) -> Tensor:
+    """The softmax-weighted mean of ``positions`` over the voxels within Chebyshev ``radius`` of
+    each row's argmax voxel (the window is cut at the grid's faces).
+
+    heat (B, V^3) logits and positions (B, V^3, 3), both in ``flat_voxel_index`` order -> (B, 3).
+    ``radius`` 0 returns the argmax voxel's position."""
+    top = unflatten_voxel_index(heat.argmax(-1), voxel_size)  # (B, 3)
+    r = torch.arange(-radius, radius + 1, device=heat.device)
+    window = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), dim=-1).reshape(-1, 3)  # (W, 3)
+    idx = top[:, None] + window  # (B, W, 3)
+    inside = ((idx >= 0) & (idx < voxel_size)).all(-1)
+    flat = flat_voxel_index(idx.clamp(0, voxel_size - 1), voxel_size)  # (B, W)
+    logits = heat.gather(1, flat).masked_fill(~inside, float("-inf"))
+    weights = logits.softmax(-1)
+    picked = positions.gather(1, flat[..., None].expand(-1, -1, 3))  # (B, W, 3)
+    return torch.einsum("bw,bwc->bc", weights, picked)
 
 
 class VoxelEncoder(nn.Module):
@@ -128,11 +158,15 @@ class VoxelPolicy(Policy):
         awareness: nn.Module,
         renderer: VolumeRenderer | None = None,
         backbone: FrozenBackbone | None = None,
+        decode_radius: int = DECODE_RADIUS,
     ) -> None:
         super().__init__()
         if renderer is not None and backbone is None:
             raise ValueError("distillation needs the frozen 2D backbone for its targets")
+        if decode_radius < 0:
+            raise ValueError(f"decode_radius must be >= 0, got {decode_radius}")
         self.cfg = cfg
+        self.decode_radius = decode_radius
         self.bins = num_rotation_bins(cfg.rotation_resolution_deg)
         cz, cd = cfg.voxel_feature_dim, cfg.voxel_encoder_width
         self.encoder = VoxelEncoder(cfg.voxel_encoder_width, cz)
@@ -217,12 +251,12 @@ class VoxelPolicy(Policy):
     def predict(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         cfg = self.cfg
         logits = self._heads(batch, self.representation(batch))
-        flat = logits["translation"].argmax(-1)
-        idx = unflatten_voxel_index(flat, cfg.voxel_size)
-        offset = logits["offset"].gather(2, flat[:, None, None].expand(-1, 3, 1))[:, :, 0]
-        centre = voxel_to_world(idx, cfg.scene_bounds, cfg.voxel_size)
+        v = cfg.voxel_size
+        grid = unflatten_voxel_index(torch.arange(v ** 3, device=logits["translation"].device), v)
+        centres = voxel_to_world(grid, cfg.scene_bounds, v)  # (V^3, 3)
+        positions = centres + logits["offset"].transpose(1, 2) * self._voxel_len(centres)
         return {
-            "position": centre + offset * self._voxel_len(centre),
+            "position": local_soft_argmax(logits["translation"], positions, v, self.decode_radius),
             "quat": discrete_euler_to_quat(logits["rotation"].argmax(-1),
                                            cfg.rotation_resolution_deg),
             "open": logits["open"].argmax(-1, keepdim=True).float(),
