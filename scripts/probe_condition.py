@@ -19,33 +19,22 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import torch
+from probe_common import ModifiedBatches, trained_policy, validation_setup
 from torch import Tensor
 
-from hypertasr.config import load_params
-from hypertasr.data.dataset import KeyposeDataset, build_dataset
-from hypertasr.encoders.frozen import load_frozen_encoders
+from hypertasr.data.dataset import KeyposeDataset
 from hypertasr.eval.offline import predict_samples, score
-from hypertasr.eval.policy_adapter import load_trained_policy
 from hypertasr.models.hypertasr.condition import CONDITION_KEYS
 
 
-class SwappedInput:
+def swapped_input(dataset: KeyposeDataset, key: str, perm: np.ndarray) -> ModifiedBatches:
     """``dataset`` with batch key ``key`` of sample i read from sample ``perm[i]``."""
 
-    def __init__(self, dataset: KeyposeDataset, key: str, perm: np.ndarray) -> None:
-        self.dataset, self.key, self.perm = dataset, key, perm
-
-    def __len__(self) -> int:
-        return len(self.dataset)
-
-    def task_range(self, task: str) -> range:
-        return self.dataset.task_range(task)
-
-    def get_batch(self, indices: Sequence[int]) -> dict[str, Tensor]:
-        batch = self.dataset.get_batch(indices)
-        batch[self.key] = self.dataset.get_batch([int(self.perm[i]) for i in indices])[self.key]
+    def swap(indices: Sequence[int], batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        batch[key] = dataset.get_batch([int(perm[i]) for i in indices])[key]
         return batch
+
+    return ModifiedBatches(dataset, swap)
 
 
 def permutation(dataset: KeyposeDataset, tasks: Sequence[str], scope: str, seed: int) -> np.ndarray:
@@ -79,19 +68,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the permutation")
     args = parser.parse_args()
 
-    params = load_params("params.yaml")
-    unknown = [r for r in args.runs if r not in params.train_runs.runs]
-    if unknown:
-        parser.error(f"unknown runs {unknown}; train_runs.runs has: {', '.join(params.train_runs.runs)}")
-    torch.set_num_threads(1)
-    backbone, progress = load_frozen_encoders("data/encoders")
-    dataset = build_dataset(params, progress, "data/val/keyposes", "data/language")
-    swapped = SwappedInput(dataset, CONDITION_KEYS[args.input],
+    params, backbone, dataset = validation_setup(parser, args.runs)
+    swapped = swapped_input(dataset, CONDITION_KEYS[args.input],
                            permutation(dataset, params.tasks, args.scope, args.seed))
     for run in args.runs:
         own = own_hit_rate(run)
-        variant = params.train_runs.runs[run].variant
-        policy = load_trained_policy(params, variant, f"runs/train/{run}", backbone, torch.device("cpu"))
+        policy = trained_policy(params, run, backbone)
         hits = score(predict_samples(policy, swapped, progress=False), params.offline)["hit"]
         other = 100 * float(np.mean(hits))
         print(f"{run}: hit rate {own:.1f}% with its own {args.input}, {other:.1f}% with another "
