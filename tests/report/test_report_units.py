@@ -40,7 +40,13 @@ def test_directional_verdicts():
     assert v.verdict == "supported" and math.isclose(v.diff, 0.4)
     # hand check: se = sqrt(2 * var/5), var = 0.0025 -> t = 0.4 / 0.0316 = 12.6
     assert v.p < 1e-4
-    assert check_claim(_claim("less"), data.__getitem__, 0.05, 0.05, 0.05).verdict == "not supported"
+    # the data show the opposite of a "less" claim: contradicted, with its own p-value
+    opp = check_claim(_claim("less"), data.__getitem__, 0.05, 0.05, 0.05)
+    assert opp.verdict == "contradicted" and opp.p_opposite < 1e-4 and opp.p > 0.99
+    # a clear zero effect rules out +5 points without being the opposite: not supported
+    zero = {"a": np.array([0.50, 0.51, 0.49, 0.50, 0.50]), "b": np.array([0.50, 0.49, 0.51, 0.50, 0.50])}
+    v0 = check_claim(_claim("greater"), zero.__getitem__, 0.05, 0.05, 0.05)
+    assert v0.verdict == "not supported" and v0.p_opposite > 0.05 and v0.p_against < 0.05
     noisy = {"a": np.array([0.1, 0.9, 0.5, 0.2, 0.8]), "b": np.array([0.5, 0.4, 0.6, 0.3, 0.6])}
     assert check_claim(_claim("greater"), noisy.__getitem__, 0.05, 0.05, 0.05).verdict == "inconclusive"
     one = {"a": np.array([0.5]), "b": np.array([0.1])}
@@ -57,7 +63,7 @@ def test_equivalence_verdicts():
 def test_fixture_has_each_verdict():
     verdicts = {v.claim.id: v.verdict for v in check_claims(fixture_results(), 0.05, 0.05, 0.05)}
     assert verdicts["1"] == "supported"
-    assert verdicts["3v"] == "not supported"
+    assert verdicts["3v"] == "contradicted"
     assert verdicts["2"] == "inconclusive"
     assert verdicts["6"] == "inconclusive"  # one 3dda_transformer run: nothing to test across
 

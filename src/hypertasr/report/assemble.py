@@ -18,7 +18,7 @@ from hypertasr.io import write_json
 from hypertasr.models.variants import get_variant
 from hypertasr.report import builders as B
 from hypertasr.report import figures as F
-from hypertasr.report.claims import check_claims, criteria_text
+from hypertasr.report.claims import VERDICTS, check_claims, criteria_text
 from hypertasr.report.format import fmt_float
 from hypertasr.report.page import Figure, Section, render_html, render_markdown
 from hypertasr.report.paper import paper_numbers
@@ -169,7 +169,7 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
     write_json(out / "metrics.json", _metrics(r, verdicts))
     written += [out / "plots" / "success.csv", out / "metrics.json"]
 
-    counts = {k: sum(v.verdict == k for v in verdicts) for k in ("supported", "not supported", "inconclusive")}
+    counts = {k: sum(v.verdict == k for v in verdicts) for k in VERDICTS}
     bench = paper_numbers()["benchmark"]
     title = "HyperTASR on ManiSkill3: reproduction report"
     subtitle = (f"Profile **{r.profile}** · tasks: {len(r.tasks)} · variants: {len(r.variants)} · training runs: "
@@ -179,8 +179,8 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
                 "`git log -1 -- reports/` names the commit that holds it, and "
                 "`dvc exp run -S report.commit=$(git rev-parse HEAD)` writes one in).")
     banner = (f"Numbers are ours, on ManiSkill3/SAPIEN. Columns marked “paper” are the paper's numbers on a "
-              f"**different benchmark** ({bench}), shown as reference only. Claims: {counts['supported']} "
-              f"supported, {counts['not supported']} not supported, {counts['inconclusive']} inconclusive.")
+              f"**different benchmark** ({bench}), shown as reference only. Claims: "
+              + ", ".join(f"{counts[k]} {k}" for k in VERDICTS) + ".")
     if r.profile == "toy":
         banner += " This is the **toy** profile (CI sizes): the numbers check the pipeline, not the method."
     sections = [

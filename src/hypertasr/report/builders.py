@@ -325,12 +325,26 @@ def table_claims(verdicts) -> Table:
                      "–" if v.hedges_g != v.hedges_g else _signed(v.hedges_g, 2),
                      "–" if v.p != v.p else f"{v.p:.3f}", f"{v.n_treatment}/{v.n_control}", v.verdict,
                      "–" if v.paper_diff is None else _signed(v.paper_diff)))
+    opposite = " ".join(_contradiction(v) for v in verdicts if v.verdict == "contradicted")
     return Table("claims", "The paper's claims checked against our results",
                  ("#", "Claim", "Comparison", "Δ (ours)", "95% CI", "± (half-width)", "Hedges g", "p", "n runs",
                   "Verdict", "Δ RLBench (paper)"), (("", tuple(rows)),), label="tab:ours_claims",
                  note="Δ = treatment − control (success in points, length in keyposes), over training runs "
                  "(n runs: treatment/control). p: the one-sided Welch test for the claimed direction (TOST for "
-                 "claim 6). Δ RLBench: the same difference in the paper's numbers (a different benchmark).")
+                 "claim 6). Δ RLBench: the same difference in the paper's numbers (a different benchmark)."
+                 + (f" {opposite}" if opposite else ""))
+
+
+def _contradiction(v) -> str:
+    """A contradicted claim in plain words: what the data show instead."""
+    c = v.claim
+    if c.metric == "success":
+        what = f"success is {abs(100 * v.diff):.1f} points {'lower' if v.diff < 0 else 'higher'}"
+    else:
+        what = f"episodes are {abs(v.diff):.1f} keyposes {'shorter' if v.diff < 0 else 'longer'}"
+    return (f"Claim {c.id} is contradicted: {c.treatment}'s {what} than {c.control}'s "
+            f"(95% CI [{_signed(100 * v.ci[0] if c.metric == 'success' else v.ci[0])}, "
+            f"{_signed(100 * v.ci[1] if c.metric == 'success' else v.ci[1])}]).")
 
 
 def table_power(verdicts, target: float, alpha: float, episodes_per_task: int, eval_seeds: int) -> Table:

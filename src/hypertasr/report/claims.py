@@ -9,9 +9,11 @@ run cannot be tested (inconclusive); :mod:`hypertasr.report.power` says how many
 Directional claims ("A improves on B", effect = mean(A) - mean(B) in the claimed direction):
 
 - **supported**: a one-sided Welch t-test rejects "no effect" (p < alpha);
-- **not supported**: a one-sided Welch t-test rejects "effect >= min_effect" (p < alpha): the data
-  rule out an improvement as large as ``min_effect`` (this includes significant opposite effects);
-- **inconclusive**: neither, or fewer than 2 replicates on a side.
+- **contradicted**: a one-sided Welch t-test rejects "no effect" in the opposite direction
+  (p < alpha): the data show the opposite of the claim (e.g. HyperTASR lowers the success);
+- **not supported**: otherwise, when a one-sided Welch t-test rejects "effect >= min_effect"
+  (p < alpha): the data rule out an improvement as large as ``min_effect``;
+- **inconclusive**: none of these, or fewer than 2 replicates on a side.
 
 Equivalence claims ("A is roughly equal to B", margin m): TOST, two one-sided Welch tests.
 
@@ -33,6 +35,9 @@ from scipy import stats
 from hypertasr.report.paper import paper_avg
 from hypertasr.report.power import CI_LEVEL, Arm, Power, power
 from hypertasr.report.results import Results
+
+VERDICTS = ("supported", "contradicted", "not supported", "inconclusive")
+"""Every verdict a claim can get, in the order the report counts them."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +70,9 @@ class Verdict:
     """p-value of the test that decides 'supported' (nan when untestable)."""
     p_against: float
     """p-value of the test that decides 'not supported'."""
+    p_opposite: float
+    """One-sided p-value of 'no effect' against the opposite of the claim (decides 'contradicted';
+    nan for equivalence claims and when untestable)."""
     ci: tuple[float, float]
     """Welch 95% (``CI_LEVEL``) two-sided confidence interval of the difference."""
     verdict: str
@@ -135,7 +143,7 @@ def check_claim(claim: Claim, samples: Callable[[str], np.ndarray], alpha: float
     nan = float("nan")
     if len(a) < 2 or len(b) < 2:
         return Verdict(claim, len(a), len(b), float(a.mean()), float(b.mean()), float(a.mean() - b.mean()), nan,
-                       nan, nan, (nan, nan), "inconclusive", paper_diff)
+                       nan, nan, nan, (nan, nan), "inconclusive", paper_diff)
     diff, se, df = _welch(a, b)
     half = float(stats.t.ppf(0.5 + CI_LEVEL / 2, df)) * se if se > 0 else 0.0
     ci = (diff - half, diff + half)
@@ -144,13 +152,22 @@ def check_claim(claim: Claim, samples: Callable[[str], np.ndarray], alpha: float
         p_high = p_greater(-diff, se, df, -margin)         # H0: diff >= m
         p = max(p_low, p_high)
         p_against = min(p_greater(diff, se, df, margin), p_greater(-diff, se, df, margin))
+        p_opposite = nan
     else:
         sign = 1.0 if claim.kind == "greater" else -1.0
         p = p_greater(sign * diff, se, df)
         p_against = p_greater(-sign * diff, se, df, -m_eff)  # H0: effect >= min_effect
-    verdict = "supported" if p < alpha else "not supported" if p_against < alpha else "inconclusive"
-    return Verdict(claim, len(a), len(b), float(a.mean()), float(b.mean()), diff, hedges_g(a, b), p, p_against, ci,
-                   verdict, paper_diff)
+        p_opposite = p_greater(-sign * diff, se, df)  # H0: effect >= 0
+    if p < alpha:
+        verdict = "supported"
+    elif p_opposite < alpha:
+        verdict = "contradicted"
+    elif p_against < alpha:
+        verdict = "not supported"
+    else:
+        verdict = "inconclusive"
+    return Verdict(claim, len(a), len(b), float(a.mean()), float(b.mean()), diff, hedges_g(a, b), p, p_against,
+                   p_opposite, ci, verdict, paper_diff)
 
 
 def check_claims(r: Results, alpha: float, min_effect: float, margin: float, target: float = 0.05,
@@ -176,9 +193,10 @@ def check_claims(r: Results, alpha: float, min_effect: float, margin: float, tar
 
 def criteria_text(alpha: float, min_effect: float, margin: float) -> str:
     return (f"Tests across seeds, alpha = {alpha}. Directional claims: supported when a one-sided Welch t-test "
-            f"rejects 'no effect'; not supported when a one-sided Welch t-test rejects 'effect >= "
-            f"{100 * min_effect:.0f} points' (for episode length: >= {10 * min_effect:.1f} keyposes), i.e. the data "
-            f"rule out an effect that large; otherwise inconclusive. Claim 6 (equivalence): TOST with margin "
+            f"rejects 'no effect'; contradicted when a one-sided Welch t-test rejects 'no effect' in the "
+            f"opposite direction, i.e. the data show the opposite of the claim; otherwise not supported when a "
+            f"one-sided Welch t-test rejects 'effect >= {100 * min_effect:.0f} points' (for episode length: >= "
+            f"{10 * min_effect:.1f} keyposes), i.e. the data rule out an effect that large; otherwise inconclusive. Claim 6 (equivalence): TOST with margin "
             f"±{100 * margin:.0f} points: supported when both one-sided tests reject; not supported when the "
             f"difference is significantly outside the margin; otherwise inconclusive. Unit of replication: one "
             f"training run's success (or mean episode length), averaged over its eval seeds and the tasks; n "

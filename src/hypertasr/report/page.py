@@ -56,6 +56,7 @@ code{background:#f1f3f5;padding:1px 4px;border-radius:3px;font-size:90%}
 header code{background:rgba(255,255,255,.18);color:#fff}
 #claims td:nth-child(2){text-align:left}
 .v-supported{color:#1a7f37;font-weight:bold}.v-not{color:#b42318;font-weight:bold}.v-inc{color:#9a6700;font-weight:bold}
+.v-contra{color:#fff;background:#b42318;font-weight:bold}
 """
 
 
@@ -67,8 +68,8 @@ def _inline(text: str) -> str:
 
 
 def _verdict_html(cell_html: str) -> str:
-    cls = {"supported": "v-supported", "not supported": "v-not", "inconclusive": "v-inc"}
-    for k in ("not supported", "inconclusive", "supported"):
+    cls = {"supported": "v-supported", "contradicted": "v-contra", "not supported": "v-not", "inconclusive": "v-inc"}
+    for k in ("not supported", "inconclusive", "contradicted", "supported"):
         cell_html = cell_html.replace(f"<td>{k}</td>", f'<td class="{cls[k]}">{k}</td>')
     return cell_html
 
