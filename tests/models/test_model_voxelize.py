@@ -2,6 +2,7 @@ import torch
 
 from hypertasr.models.voxelize import (
     flat_voxel_index,
+    trilinear_voxel_target,
     unflatten_voxel_index,
     voxel_to_world,
     voxelize,
@@ -63,3 +64,28 @@ def test_index_helpers():
     assert torch.equal(unflatten_voxel_index(flat, 8), world_to_voxel(centres, BOUNDS, 8))
     p = torch.rand(50, 3)
     assert (voxel_to_world(world_to_voxel(p, BOUNDS, 8), BOUNDS, 8) - p).abs().max() <= 1 / 16
+
+
+def test_trilinear_target_by_hand():
+    # V = 4 over the unit cube: voxel centres at 0.125, 0.375, 0.625, 0.875 per axis
+    pos = torch.tensor([[0.25, 0.375, 0.5], [0.05, 0.99, 0.625]])
+    t = trilinear_voxel_target(pos, BOUNDS, 4)
+    assert t.shape == (2, 64) and torch.allclose(t.sum(1), torch.ones(2))
+    w0 = {tuple(unflatten_voxel_index(i, 4).tolist()): round(float(t[0, i]), 6)
+          for i in t[0].nonzero()[:, 0]}
+    # x halfway between centres 0 and 1, y on centre 1, z halfway between 1 and 2
+    assert w0 == {(0, 1, 1): 0.25, (0, 1, 2): 0.25, (1, 1, 1): 0.25, (1, 1, 2): 0.25}
+    # beyond the outermost centres (x below 0.125, y above 0.875) the weight stays on the last voxel
+    w1 = {tuple(unflatten_voxel_index(i, 4).tolist()): round(float(t[1, i]), 6)
+          for i in t[1].nonzero()[:, 0]}
+    assert w1 == {(0, 3, 2): 1.0}
+
+
+def test_trilinear_target_mean_is_the_position():
+    g = torch.Generator().manual_seed(0)
+    bounds = (-0.4, -0.3, 0.0, 0.2, 0.3, 0.6)
+    pos = torch.rand(200, 3, generator=g) * 0.5 + torch.tensor([-0.35, -0.25, 0.05])
+    t = trilinear_voxel_target(pos, bounds, 8)
+    centres = voxel_to_world(unflatten_voxel_index(torch.arange(8 ** 3), 8), bounds, 8)
+    assert torch.allclose(t @ centres, pos, atol=1e-6)
+    assert int((t > 0).sum(1).max()) <= 8 and bool((t >= 0).all())

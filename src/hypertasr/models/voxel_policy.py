@@ -5,12 +5,15 @@
           -> task awareness (identity | HyperTASR 3D adapter) -> z*_t
           -> Perceiver: latents cross-attend to voxel patch tokens (+ proprio, progress)
              and language tokens, self-attention, voxel tokens read back
-          -> translation heatmap over V^3 (cross-entropy) and the target's offset
-             inside its voxel (L1; sub-voxel precision, as C2F-ARM's refinement buys),
+          -> translation heatmap over V^3 (cross-entropy against the target's trilinear
+             split over the 8 voxel centres around it, not PerAct's one-hot voxel) and
+             the target's offset inside its voxel (L1),
              rotation 3 x 72 bins, gripper open and ignore-collision (2-way each)
     predict: the position is a local soft-argmax, the heatmap-weighted mean of voxel
              centres plus offsets in a (2r + 1)^3 window around the argmax voxel
-             (``DECODE_RADIUS``), not the argmax voxel alone as in PerAct.
+             (``DECODE_RADIUS``), not the argmax voxel alone as in PerAct.  The
+             trilinear target trains what this decode reads: the softmax whose mean is
+             the target (docs/experiments.md, 2026-12-21).
     optional: volumetric renderer distilling RGB + frozen 2D features from z*_t.
 """
 
@@ -33,6 +36,7 @@ from hypertasr.models.voxelize import (
     VOXEL_CHANNELS,
     bounds_tensor,
     flat_voxel_index,
+    trilinear_voxel_target,
     unflatten_voxel_index,
     voxel_to_world,
     voxelize,
@@ -226,7 +230,9 @@ class VoxelPolicy(Policy):
         off_p = logits["offset"].gather(2, trans_t[:, None, None].expand(-1, 3, 1))[:, :, 0]
         rot_t = quat_to_discrete_euler(batch["target_quat"], cfg.rotation_resolution_deg)
         losses = {
-            "translation": F.cross_entropy(logits["translation"], trans_t),
+            "translation": F.cross_entropy(logits["translation"],
+                                           trilinear_voxel_target(batch["target_pos"], cfg.scene_bounds,
+                                                                  cfg.voxel_size)),
             "offset": F.l1_loss(off_p, off_t),
             "rotation": F.cross_entropy(logits["rotation"].flatten(0, 1), rot_t.flatten()) * 3,
             "open": F.cross_entropy(logits["open"], batch["target_open"][:, 0].round().long()),

@@ -31,6 +31,7 @@ __all__ = [
     "voxel_to_world",
     "flat_voxel_index",
     "unflatten_voxel_index",
+    "trilinear_voxel_target",
     "voxelize",
 ]
 
@@ -71,6 +72,25 @@ def unflatten_voxel_index(flat: Tensor, voxel_size: int) -> Tensor:
     """(...) -> (..., 3), inverse of :func:`flat_voxel_index`."""
     v = voxel_size
     return torch.stack([flat // (v * v), (flat // v) % v, flat % v], dim=-1)
+
+
+def trilinear_voxel_target(pos: Tensor, bounds: Sequence[float], voxel_size: int) -> Tensor:
+    """(B, 3) metres -> (B, V^3) weights of the 8 voxel centres around each position (trilinear,
+    summing to 1, in :func:`flat_voxel_index` order), so that the weighted mean of the voxel
+    centres is the position itself.  A position beyond the outermost centres on an axis is
+    clamped to them there (all of that axis's weight on the last voxel)."""
+    v = voxel_size
+    if v < 2:
+        raise ValueError(f"a trilinear target needs voxel_size >= 2, got {v}")
+    lo, hi = bounds_tensor(bounds, pos)
+    c = ((pos - lo) / (hi - lo) * v - 0.5).clamp(0, v - 1)  # voxel centres at integer coordinates
+    i0 = torch.floor(c).long().clamp(max=v - 2)
+    frac = c - i0
+    corners = torch.tensor([[dx, dy, dz] for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)],
+                           device=pos.device)  # (8, 3)
+    weights = torch.where(corners.bool(), frac[:, None], 1 - frac[:, None]).prod(-1)  # (B, 8)
+    out = pos.new_zeros(pos.shape[0], v ** 3)
+    return out.scatter_add_(1, flat_voxel_index(i0[:, None] + corners, v), weights)
 
 
 def voxelize(
