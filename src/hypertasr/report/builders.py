@@ -338,13 +338,13 @@ def table_claims(verdicts) -> Table:
 def _contradiction(v) -> str:
     """A contradicted claim in plain words: what the data show instead."""
     c = v.claim
+    unit = 100.0 if c.metric == "success" else 1.0
     if c.metric == "success":
-        what = f"success is {abs(100 * v.diff):.1f} points {'lower' if v.diff < 0 else 'higher'}"
+        what = f"success is {abs(unit * v.diff):.1f} points {'lower' if v.diff < 0 else 'higher'}"
     else:
         what = f"episodes are {abs(v.diff):.1f} keyposes {'shorter' if v.diff < 0 else 'longer'}"
     return (f"Claim {c.id} is contradicted: {c.treatment}'s {what} than {c.control}'s "
-            f"(95% CI [{_signed(100 * v.ci[0] if c.metric == 'success' else v.ci[0])}, "
-            f"{_signed(100 * v.ci[1] if c.metric == 'success' else v.ci[1])}]).")
+            f"(95% CI [{_signed(unit * v.ci[0])}, {_signed(unit * v.ci[1])}]).")
 
 
 def table_power(verdicts, target: float, alpha: float, episodes_per_task: int, eval_seeds: int) -> Table:
