@@ -1,5 +1,6 @@
-"""What the probe scripts (probe_condition.py, probe_progress.py) share: the runs checked against
-``params.yaml``, the frozen encoders and the validation dataset, and a run's trained policy."""
+"""What the offline probe scripts (probe_condition.py, probe_progress.py, probe_language.py)
+share: the runs checked against ``params.yaml``, the frozen encoders and the validation dataset,
+and a run's trained policy."""
 
 from __future__ import annotations
 
