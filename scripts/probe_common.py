@@ -29,10 +29,10 @@ def validation_setup(parser: argparse.ArgumentParser, runs: Sequence[str]) -> tu
     return params, backbone, build_dataset(params, progress, "data/val/keyposes", "data/language")
 
 
-def trained_policy(params: Params, run: str, backbone: nn.Module) -> nn.Module:
-    """``runs/train/<run>``'s policy on the CPU, in eval mode."""
+def trained_policy(params: Params, run: str, backbone: nn.Module, runs_root: str = "runs/train") -> nn.Module:
+    """``<runs_root>/<run>``'s policy on the CPU, in eval mode."""
     variant = params.train_runs.runs[run].variant
-    return load_trained_policy(params, variant, f"runs/train/{run}", backbone, torch.device("cpu"))
+    return load_trained_policy(params, variant, f"{runs_root}/{run}", backbone, torch.device("cpu"))
 
 
 class ModifiedBatches:

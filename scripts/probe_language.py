@@ -4,19 +4,22 @@ For every held-out validation sample at keypose ``--keypose`` (default 0, the mo
 object) whose instruction names a palette colour, and whose image shows an object of another
 palette colour, the policy predicts twice: with the sample's own instruction, and with that
 instruction's first colour word and the other object's colour exchanged ("pick up the red cube"
-beside a blue one becomes "pick up the blue cube"; "stack the red cube on the blue cube" becomes
-"stack the blue cube on the red cube").  The exchanged instructions are embedded with the same
+beside a blue one becomes "pick up the blue cube").  Where every other object is named too, the
+first two colour words are exchanged ("stack the red cube on the blue cube" becomes "stack the
+blue cube on the red cube").  The exchanged instructions are embedded with the same
 frozen MiniLM as the ``language`` stage.  Objects are found in the sample's own image: saturated
 pixels above the table, each given the nearest palette hue, a colour counted with at least
-``MIN_PIXELS`` pixels, at the mean position of its points.
+``MIN_PIXELS`` pixels that lie together (``MAX_SPREAD``), at the mean position of its points.
 
 A policy that reads the colour word moves its prediction to the newly named object.  One that
 chooses the object from the scene alone (where the target usually stands, say) does not move.
 Printed per run: how often the prediction lies within ``--near-cm`` (horizontally) of the object
-the instruction names, with each instruction, and how often the exchange moved it less than 2 cm.
+the own instruction names; of those, how often the exchanged instruction puts it at the newly named
+object; and over all samples, how often the exchange moved it less than 2 cm.
 
 A diagnostic beside the ``offline@`` stage, not a stage: it reads ``params.yaml``, the validation
-keyposes, the language stage's table, the frozen encoders and ``runs/train/<run>``.
+keyposes, the language stage's table, the frozen encoders and ``runs/train/<run>`` (or
+``--runs-root``).
 
     python scripts/probe_language.py gnfactor_hypertasr-0 3dda-0
 """
@@ -45,6 +48,8 @@ NAMES = tuple(k for k in PALETTE if k != "white")
 HUES = np.array([colorsys.rgb_to_hsv(*PALETTE[k][:3])[0] for k in NAMES])
 WORD = re.compile(r"\b(" + "|".join(NAMES) + r")\b")
 MIN_PIXELS = 16
+MAX_SPREAD = 0.04
+"""Metres: an object's points spread less than this (standard deviation) along x and y."""
 MOVED_CM = 2.0
 
 
@@ -60,7 +65,12 @@ def objects(rgb: Tensor, points: Tensor, valid: Tensor) -> dict[str, np.ndarray]
     mask = valid[0].numpy() & (hsv[..., 1] > 0.45) & (pts[..., 2] > 0.001)
     d = np.abs(hsv[mask][:, 0][:, None] - HUES[None])
     label = np.minimum(d, 1 - d).argmin(1)
-    return {NAMES[j]: pts[mask][label == j].mean(0) for j in range(len(NAMES)) if (label == j).sum() >= MIN_PIXELS}
+    found = {}
+    for j, name in enumerate(NAMES):
+        xyz = pts[mask][label == j]
+        if len(xyz) >= MIN_PIXELS and (xyz[:, :2].std(0) < MAX_SPREAD).all():  # not the table's edge
+            found[name] = xyz.mean(0)
+    return found
 
 
 def sample_instructions(dataset: KeyposeDataset, tasks: Sequence[str], root: str) -> list[str]:
@@ -81,6 +91,8 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", help="trained runs, <variant>-<seed> (runs/train/<run>)")
     parser.add_argument("--keypose", type=int, default=0, help="keypose index of the samples probed")
     parser.add_argument("--near-cm", type=float, default=4.0, help="horizontal distance that counts as at an object")
+    parser.add_argument("--runs-root", default="runs/train",
+                        help="folder of the trained runs (a development run's weights, say)")
     args = parser.parse_args()
     if args.keypose < 0 or args.near_cm <= 0:
         parser.error("--keypose must be >= 0 and --near-cm > 0")
@@ -95,7 +107,8 @@ def main() -> None:
             if int(batch["progress"][0]) != args.keypose or not words:
                 continue
             objs = objects(batch["rgb"][0], batch["points"][0], batch["valid"][0])
-            others = [c for c in objs if c not in words]
+            # another object's colour; with none unnamed, the second named one (the roles exchanged)
+            others = [c for c in objs if c not in words] + [c for c in words[1:] if c in objs]
             if words[0] in objs and others:
                 cases.append((i, task, words[0], others[0], objs, exchanged(instructions[i], words[0], others[0])))
     if not cases:
@@ -114,21 +127,23 @@ def main() -> None:
 
     near = args.near_cm / 100
     for run in args.runs:
-        policy = trained_policy(params, run, backbone)
+        policy = trained_policy(params, run, backbone, args.runs_root)
         own = predict_samples(policy, dataset, progress=False).position
         new = predict_samples(policy, ModifiedBatches(dataset, modify), progress=False).position
         per: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
         for i, task, named, other, objs, _ in cases:
+            at_named = np.linalg.norm(own[i, :2] - objs[named][:2]) < near
             per[task]["cases"] += 1
-            per[task]["own"] += int(np.linalg.norm(own[i, :2] - objs[named][:2]) < near)
-            per[task]["exchanged"] += int(np.linalg.norm(new[i, :2] - objs[other][:2]) < near)
+            per[task]["own"] += int(at_named)
+            per[task]["followed"] += int(at_named and np.linalg.norm(new[i, :2] - objs[other][:2]) < near)
             per[task]["still"] += int(100 * np.linalg.norm(new[i] - own[i]) < MOVED_CM)
         total = sum(per.values(), collections.Counter())
-        print(f"{run}: {total['cases']} samples at keypose {args.keypose}; at the named object with the own "
-              f"instruction {total['own']}, with the colour words exchanged {total['exchanged']}; moved less "
-              f"than {MOVED_CM:.0f} cm by the exchange {total['still']}", flush=True)
+        print(f"{run}: {total['cases']} samples at keypose {args.keypose}; {total['own']} at the object the "
+              f"instruction names, of which {total['followed']} at the newly named one once the colour words are "
+              f"exchanged; {total['still']} of all moved less than {MOVED_CM:.0f} cm by the exchange", flush=True)
         for task, c in per.items():
-            print(f"  {task}: {c['cases']} samples, own {c['own']}, exchanged {c['exchanged']}, unmoved {c['still']}")
+            print(f"  {task}: {c['cases']} samples, {c['own']} at the named object, {c['followed']} followed "
+                  f"the exchange, {c['still']} unmoved")
 
 
 if __name__ == "__main__":
