@@ -32,15 +32,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from probe_common import checked_params
 from tqdm import tqdm
 
-from hypertasr.config import load_params
 from hypertasr.eval.executor import run_episode
-from hypertasr.eval.interface import Keypose, Observation
+from hypertasr.eval.interface import Keypose
 from hypertasr.eval.offline import rotation_error_deg
 from hypertasr.eval.oracle import load_demo_keyposes
 from hypertasr.eval.policy_adapter import TrainedPolicyFactory
-from hypertasr.eval.runner import EpisodeSpec
+from hypertasr.eval.runner import EpisodeSpec, _Recorder  # _Recorder: what the eval workers record
 
 KINDS = ("first, far", "first, near", "later, far", "later, near", "gripper", "never")
 
@@ -55,13 +55,23 @@ class Divergence:
     gripper: bool
 
 
-def first_divergence(asked: Sequence[Keypose], demo: Sequence[Keypose], tolerance_cm: float) -> Divergence:
-    """Compare the keyposes a policy asked for with the demo's, index by index."""
-    for i, (a, d) in enumerate(zip(asked, demo, strict=False)):
-        err = 100 * float(np.linalg.norm(np.asarray(a.position, float) - np.asarray(d.position, float)))
-        if err > tolerance_cm or bool(a.open) != bool(d.open):
-            return Divergence(i, err, bool(a.open) != bool(d.open))
-    return Divergence(None, 0.0, False)
+def keypose_rows(keyposes: Sequence[Keypose]) -> np.ndarray:
+    """(K, 9) rows [position, quat_wxyz, open, ignore_collision], as the eval workers record them."""
+    return np.array([np.concatenate([k.position, k.quat_wxyz, [float(k.open), float(k.ignore_collision)]])
+                     for k in keyposes], dtype=np.float64).reshape(-1, 9)
+
+
+def first_divergence(asked: np.ndarray, demo: np.ndarray, tolerance_cm: float) -> Divergence:
+    """Compare the keyposes a policy asked for with the demo's (both :func:`keypose_rows`), index by
+    index."""
+    n = min(len(asked), len(demo))
+    err = 100 * np.linalg.norm(asked[:n, :3] - demo[:n, :3], axis=1)
+    gripper = asked[:n, 7] != demo[:n, 7]
+    off = np.flatnonzero((err > tolerance_cm) | gripper)
+    if not len(off):
+        return Divergence(None, 0.0, False)
+    i = int(off[0])
+    return Divergence(i, float(err[i]), bool(gripper[i]))
 
 
 def kind_of(div: Divergence, far_cm: float) -> str:
@@ -73,25 +83,9 @@ def kind_of(div: Divergence, far_cm: float) -> str:
     return f"{'first' if div.index == 0 else 'later'}, {'far' if div.error_cm > far_cm else 'near'}"
 
 
-class _Recorder:
-    """Wraps a policy; keeps the keyposes it asks for."""
-
-    def __init__(self, policy) -> None:
-        self.policy, self.asked = policy, []
-
-    def reset(self, seed: int) -> None:
-        self.policy.reset(seed)
-        self.asked = []
-
-    def act(self, observation: Observation, instruction: str) -> Keypose:
-        kp = self.policy.act(observation, instruction)
-        self.asked.append(kp)
-        return kp
-
-
-def _pose(kp: Keypose) -> dict:
-    return {"position": [round(float(x), 5) for x in kp.position],
-            "quat_wxyz": [round(float(x), 5) for x in kp.quat_wxyz], "open": bool(kp.open)}
+def _pose_rows(rows: np.ndarray) -> list[dict]:
+    return [{"position": [round(float(x), 5) for x in r[:3]], "quat_wxyz": [round(float(x), 5) for x in r[3:7]],
+             "open": bool(r[7])} for r in rows]
 
 
 def probe_run(params, run: str, tasks: Sequence[str], tolerance_cm: float, runs_root: str = "runs/train") -> list[dict]:
@@ -107,16 +101,14 @@ def probe_run(params, run: str, tasks: Sequence[str], tolerance_cm: float, runs_
                 spec = EpisodeSpec(demo["episode"], demo["seed"], params.eval.max_keyposes)
                 policy = _Recorder(factory.make_policy(task, spec))
                 result = run_episode(env, policy, spec.seed, spec.max_keyposes)
-                div = first_divergence(policy.asked, demo["keyposes"], tolerance_cm)
-                pairs = list(zip(policy.asked, demo["keyposes"], strict=False))
+                asked, wanted = policy.rollout().keyposes, keypose_rows(demo["keyposes"])
+                n = min(len(asked), len(wanted))
+                rot = rotation_error_deg(asked[:n, 3:7], wanted[:n, 3:7]) if n else []
                 episodes.append({"task": task, "seed": demo["seed"], "success": bool(result.success),
                                  "failure_reason": result.failure_reason, "keyposes_used": result.keyposes_used,
-                                 "divergence": div.__dict__,
-                                 "rotation_error_deg": [round(float(e), 2) for e in rotation_error_deg(
-                                     np.array([a.quat_wxyz for a, _ in pairs]), np.array([d.quat_wxyz for _, d in pairs]))]
-                                 if pairs else [],
-                                 "asked": [_pose(k) for k in policy.asked],
-                                 "demo": [_pose(k) for k in demo["keyposes"]]})
+                                 "divergence": first_divergence(asked, wanted, tolerance_cm).__dict__,
+                                 "rotation_error_deg": [round(float(e), 2) for e in rot],
+                                 "asked": _pose_rows(asked), "demo": _pose_rows(wanted)})
         finally:
             env.close()
     return episodes
@@ -125,16 +117,16 @@ def probe_run(params, run: str, tasks: Sequence[str], tolerance_cm: float, runs_
 def summary(run: str, episodes: Sequence[dict], far_cm: float) -> str:
     """A run's block: success, failures by kind, and per task."""
     failed = [e for e in episodes if not e["success"]]
-    kinds = collections.Counter(kind_of(Divergence(**e["divergence"]), far_cm) for e in failed)
-    never = [max(e["rotation_error_deg"], default=0.0) for e in failed
-             if kind_of(Divergence(**e["divergence"]), far_cm) == "never"]
+    kind = {id(e): kind_of(Divergence(**e["divergence"]), far_cm) for e in failed}
+    kinds = collections.Counter(kind.values())
+    never = [max(e["rotation_error_deg"], default=0.0) for e in failed if kind[id(e)] == "never"]
     lines = [f"{run}: {len(episodes) - len(failed)}/{len(episodes)} validation demos succeeded in closed loop; "
              f"failures by where they first left the demo: "
              + ", ".join(f"{k} {kinds[k]}" for k in KINDS)
              + (f" (never: largest rotation error, median {np.median(never):.0f} degrees)" if never else "")]
     for task in dict.fromkeys(e["task"] for e in episodes):
         eps = [e for e in episodes if e["task"] == task]
-        per = collections.Counter(kind_of(Divergence(**e["divergence"]), far_cm) for e in eps if not e["success"])
+        per = collections.Counter(kind[id(e)] for e in eps if not e["success"])
         lines.append(f"  {task}: {sum(e['success'] for e in eps)}/{len(eps)}"
                      + "".join(f"; {k} {n}" for k, n in per.items()))
     return "\n".join(lines)
@@ -151,10 +143,7 @@ def main() -> None:
     parser.add_argument("--out", help="write every episode's keyposes and divergence here (JSON)")
     args = parser.parse_args()
 
-    params = load_params("params.yaml")
-    unknown = [r for r in args.runs if r not in params.train_runs.runs]
-    if unknown:
-        parser.error(f"unknown runs {unknown}; train_runs.runs has: {', '.join(params.train_runs.runs)}")
+    params = checked_params(parser, args.runs)
     tasks = args.tasks or list(params.tasks)
     bad = [t for t in tasks if t not in params.tasks]
     if bad:

@@ -1,6 +1,6 @@
-"""What the offline probe scripts (probe_condition.py, probe_progress.py, probe_language.py)
-share: the runs checked against ``params.yaml``, the frozen encoders and the validation dataset,
-and a run's trained policy."""
+"""What the probe scripts (probe_condition.py, probe_progress.py, probe_language.py,
+probe_closed_loop.py) share: the runs checked against ``params.yaml``, the frozen encoders and the
+validation dataset, and a run's trained policy."""
 
 from __future__ import annotations
 
@@ -17,13 +17,18 @@ from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.eval.policy_adapter import load_trained_policy
 
 
-def validation_setup(parser: argparse.ArgumentParser, runs: Sequence[str]) -> tuple[Params, nn.Module, KeyposeDataset]:
-    """``params.yaml`` (a run not in ``train_runs.runs`` is a usage error, before anything loads),
-    the frozen 2D backbone, and the validation samples with their psi."""
+def checked_params(parser: argparse.ArgumentParser, runs: Sequence[str]) -> Params:
+    """``params.yaml``; a run not in ``train_runs.runs`` is a usage error, before anything loads."""
     params = load_params("params.yaml")
     unknown = [r for r in runs if r not in params.train_runs.runs]
     if unknown:
         parser.error(f"unknown runs {unknown}; train_runs.runs has: {', '.join(params.train_runs.runs)}")
+    return params
+
+
+def validation_setup(parser: argparse.ArgumentParser, runs: Sequence[str]) -> tuple[Params, nn.Module, KeyposeDataset]:
+    """:func:`checked_params`, the frozen 2D backbone, and the validation samples with their psi."""
+    params = checked_params(parser, runs)
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders("data/encoders")
     return params, backbone, build_dataset(params, progress, "data/val/keyposes", "data/language")
