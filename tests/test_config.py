@@ -186,6 +186,25 @@ def test_corrupt_trajectory_is_one_line_exit_2(tmp_path):
     assert (out / "keep.txt").read_text() == "precious"
 
 
+@pytest.mark.sim
+def test_out_run_keeps_its_timing_beside_the_output(tmp_path):
+    """demos@ with --out (a development recording) writes its timing record beside its output, and
+    leaves the pipeline's DVC-tracked runs/timing/stages/ record alone."""
+    import json
+
+    params = _write(tmp_path, demos__per_task=1)
+    tracked = ROOT / "runs" / "timing" / "stages" / "demos@pick_cube.json"
+    before = tracked.read_bytes() if tracked.exists() else None
+    out = tmp_path / "demos"
+    r = subprocess.run([sys.executable, "stages/demos.py", "--task", "pick_cube", "--params", str(params),
+                        "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (out / "episodes.json").is_file()
+    record = json.loads((tmp_path / "demos.timing" / "demos@pick_cube.json").read_text())
+    assert record["stage"] == "demos@pick_cube" and record["wall_s"] > 0
+    assert (tracked.read_bytes() if tracked.exists() else None) == before
+
+
 def test_paper_profile_keeps_the_papers_iterations():
     """The default profile's per-variant step counts must not leak into the paper profile's."""
     from hypertasr.config import Params, from_dict
