@@ -15,7 +15,10 @@ A policy that reads the colour word moves its prediction to the newly named obje
 chooses the object from the scene alone (where the target usually stands, say) does not move.
 Printed per run: how often the prediction lies within ``--near-cm`` (horizontally) of the object
 the own instruction names; of those, how often the exchanged instruction puts it at the newly named
-object; and over all samples, how often the exchange moved it less than 2 cm.
+object; and over all samples, how often the exchange moved it less than 2 cm.  A second line counts
+choices, whatever the precision: how often the object nearest the prediction (horizontally) is the
+one the instruction names, with the own and with the exchanged instruction, beside what choosing
+an object in view at random would get (the sum of 1 / objects found).
 
 A diagnostic beside the ``offline@`` stage, not a stage: it reads ``params.yaml``, the validation
 keyposes, the language stage's table, the frozen encoders and ``runs/train/<run>`` (or
@@ -71,6 +74,11 @@ def objects(rgb: Tensor, points: Tensor, valid: Tensor) -> dict[str, np.ndarray]
         if len(xyz) >= MIN_PIXELS and (xyz[:, :2].std(0) < MAX_SPREAD).all():  # not the table's edge
             found[name] = xyz.mean(0)
     return found
+
+
+def nearest(position: np.ndarray, objs: dict[str, np.ndarray]) -> str:
+    """The colour of the object nearest ``position`` in x and y."""
+    return min(objs, key=lambda c: float(np.linalg.norm(position[:2] - objs[c][:2])))
 
 
 def sample_instructions(dataset: KeyposeDataset, tasks: Sequence[str], root: str) -> list[str]:
@@ -137,10 +145,16 @@ def main() -> None:
             per[task]["own"] += int(at_named)
             per[task]["followed"] += int(at_named and np.linalg.norm(new[i, :2] - objs[other][:2]) < near)
             per[task]["still"] += int(100 * np.linalg.norm(new[i] - own[i]) < MOVED_CM)
+            per[task]["own_choice"] += int(nearest(own[i], objs) == named)
+            per[task]["new_choice"] += int(nearest(new[i], objs) == other)
+            per[task]["random"] += 1 / len(objs)
         total = sum(per.values(), collections.Counter())
         print(f"{run}: {total['cases']} samples at keypose {args.keypose}; {total['own']} at the object the "
               f"instruction names, of which {total['followed']} at the newly named one once the colour words are "
               f"exchanged; {total['still']} of all moved less than {MOVED_CM:.0f} cm by the exchange", flush=True)
+        print(f"  choice (the nearest object is the named one): {total['own_choice']} with the own instruction, "
+              f"{total['new_choice']} with the exchanged one, of {total['cases']} each; random choice "
+              f"{total['random']:.1f} each", flush=True)
         for task, c in per.items():
             print(f"  {task}: {c['cases']} samples, {c['own']} at the named object, {c['followed']} followed "
                   f"the exchange, {c['still']} unmoved")
