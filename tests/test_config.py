@@ -1,6 +1,7 @@
 """Bad params get an error naming the key, before any simulator starts."""
 
 import argparse
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -190,8 +191,6 @@ def test_corrupt_trajectory_is_one_line_exit_2(tmp_path):
 def test_out_run_keeps_its_timing_beside_the_output(tmp_path):
     """demos@ with --out (a development recording) writes its timing record beside its output, and
     leaves the pipeline's DVC-tracked runs/timing/stages/ record alone."""
-    import json
-
     params = _write(tmp_path, demos__per_task=1)
     tracked = ROOT / "runs" / "timing" / "stages" / "demos@pick_cube.json"
     before = tracked.read_bytes() if tracked.exists() else None
