@@ -1,5 +1,5 @@
 """What the probe scripts (probe_condition.py, probe_progress.py, probe_language.py,
-probe_closed_loop.py) share: the runs checked against ``params.yaml``, the frozen encoders and the
+probe_closed_loop.py, probe_rotation.py) share: the runs checked against ``params.yaml``, the frozen encoders and the
 validation dataset, and a run's trained policy."""
 
 from __future__ import annotations
