@@ -32,15 +32,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from probe_common import checked_params
-from tqdm import tqdm
+from probe_common import checked_params, demo_episodes, policy_factory
 
 from hypertasr.eval.executor import run_episode
 from hypertasr.eval.interface import Keypose
 from hypertasr.eval.offline import rotation_error_deg
-from hypertasr.eval.oracle import load_demo_keyposes
-from hypertasr.eval.policy_adapter import TrainedPolicyFactory
-from hypertasr.eval.runner import EpisodeSpec, _Recorder  # _Recorder: what the eval workers record
+from hypertasr.eval.runner import _Recorder  # what the eval workers record
 
 KINDS = ("first, far", "first, near", "later, far", "later, near", "gripper", "never")
 
@@ -90,27 +87,19 @@ def _pose_rows(rows: np.ndarray) -> list[dict]:
 
 def probe_run(params, run: str, tasks: Sequence[str], tolerance_cm: float, runs_root: str = "runs/train") -> list[dict]:
     """Every validation demo of ``tasks`` in closed loop with ``<runs_root>/<run>``'s policy."""
-    variant = params.train_runs.runs[run].variant
-    factory = TrainedPolicyFactory(params, variant, f"{runs_root}/{run}", "data/encoders", "data/language")
+    factory = policy_factory(params, run, runs_root)
     episodes = []
-    for task in tasks:
-        demos = load_demo_keyposes(f"data/val/keyposes/{task}", f"data/val/demos/{task}")
-        env = factory.make_env(task)
-        try:
-            for demo in tqdm(demos, desc=f"{run} {task}", unit="episode", leave=False):
-                spec = EpisodeSpec(demo["episode"], demo["seed"], params.eval.max_keyposes)
-                policy = _Recorder(factory.make_policy(task, spec))
-                result = run_episode(env, policy, spec.seed, spec.max_keyposes)
-                asked, wanted = policy.rollout().keyposes, keypose_rows(demo["keyposes"])
-                n = min(len(asked), len(wanted))
-                rot = rotation_error_deg(asked[:n, 3:7], wanted[:n, 3:7]) if n else []
-                episodes.append({"task": task, "seed": demo["seed"], "success": bool(result.success),
-                                 "failure_reason": result.failure_reason, "keyposes_used": result.keyposes_used,
-                                 "divergence": first_divergence(asked, wanted, tolerance_cm).__dict__,
-                                 "rotation_error_deg": [round(float(e), 2) for e in rot],
-                                 "asked": _pose_rows(asked), "demo": _pose_rows(wanted)})
-        finally:
-            env.close()
+    for task, demo, env, spec in demo_episodes(params, factory, tasks, run):
+        policy = _Recorder(factory.make_policy(task, spec))
+        result = run_episode(env, policy, spec.seed, spec.max_keyposes)
+        asked, wanted = policy.rollout().keyposes, keypose_rows(demo["keyposes"])
+        n = min(len(asked), len(wanted))
+        rot = rotation_error_deg(asked[:n, 3:7], wanted[:n, 3:7]) if n else []
+        episodes.append({"task": task, "seed": demo["seed"], "success": bool(result.success),
+                         "failure_reason": result.failure_reason, "keyposes_used": result.keyposes_used,
+                         "divergence": first_divergence(asked, wanted, tolerance_cm).__dict__,
+                         "rotation_error_deg": [round(float(e), 2) for e in rot],
+                         "asked": _pose_rows(asked), "demo": _pose_rows(wanted)})
     return episodes
 
 

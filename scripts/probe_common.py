@@ -1,20 +1,25 @@
 """What the probe scripts (probe_condition.py, probe_progress.py, probe_language.py,
-probe_closed_loop.py, probe_rotation.py) share: the runs checked against ``params.yaml``, the frozen encoders and the
-validation dataset, and a run's trained policy."""
+probe_closed_loop.py, probe_rotation.py) share: the runs checked against ``params.yaml``, the
+frozen encoders and the validation dataset, a run's trained policy, and the validation demos'
+seeds as closed-loop episodes."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import torch
 from torch import Tensor, nn
+from tqdm import tqdm
 
 from hypertasr.config import load_params
 from hypertasr.config.params import Params
 from hypertasr.data.dataset import KeyposeDataset, build_dataset
 from hypertasr.encoders.frozen import load_frozen_encoders
-from hypertasr.eval.policy_adapter import load_trained_policy
+from hypertasr.eval.interface import EvalEnv
+from hypertasr.eval.oracle import load_demo_keyposes
+from hypertasr.eval.policy_adapter import TrainedPolicyFactory, load_trained_policy
+from hypertasr.eval.runner import EpisodeSpec
 
 
 def checked_params(parser: argparse.ArgumentParser, runs: Sequence[str]) -> Params:
@@ -38,6 +43,26 @@ def trained_policy(params: Params, run: str, backbone: nn.Module, runs_root: str
     """``<runs_root>/<run>``'s policy on the CPU, in eval mode."""
     variant = params.train_runs.runs[run].variant
     return load_trained_policy(params, variant, f"{runs_root}/{run}", backbone, torch.device("cpu"))
+
+
+def policy_factory(params: Params, run: str, runs_root: str = "runs/train") -> TrainedPolicyFactory:
+    """The evaluation's factory (environments, and the policy of an episode) for ``<runs_root>/<run>``."""
+    variant = params.train_runs.runs[run].variant
+    return TrainedPolicyFactory(params, variant, f"{runs_root}/{run}", "data/encoders", "data/language")
+
+
+def demo_episodes(params: Params, factory: TrainedPolicyFactory, tasks: Sequence[str],
+                  label: str) -> Iterator[tuple[str, dict, EvalEnv, EpisodeSpec]]:
+    """(task, demo, env, spec) for every validation demo of ``tasks``, each task's environment built
+    by ``factory`` and closed after its last demo; ``spec`` runs the demo's own seed."""
+    for task in tasks:
+        demos = load_demo_keyposes(f"data/val/keyposes/{task}", f"data/val/demos/{task}")
+        env = factory.make_env(task)
+        try:
+            for demo in tqdm(demos, desc=f"{label} {task}", unit="episode", leave=False):
+                yield task, demo, env, EpisodeSpec(demo["episode"], demo["seed"], params.eval.max_keyposes)
+        finally:
+            env.close()
 
 
 class ModifiedBatches:

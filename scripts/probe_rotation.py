@@ -24,14 +24,14 @@ the training and validation keyposes and demos, the frozen encoders and ``runs/t
 from __future__ import annotations
 
 import argparse
+import collections
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
-from probe_common import checked_params, trained_policy
-from tqdm import tqdm
+from probe_common import checked_params, demo_episodes, policy_factory, trained_policy
 
 from hypertasr.config.params import Params
 from hypertasr.data.dataset import KeyposeDataset, build_dataset
@@ -39,9 +39,6 @@ from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.eval.executor import run_episode
 from hypertasr.eval.interface import Keypose, Observation, Policy
 from hypertasr.eval.offline import predict_samples, rotation_error_deg
-from hypertasr.eval.oracle import load_demo_keyposes
-from hypertasr.eval.policy_adapter import TrainedPolicyFactory
-from hypertasr.eval.runner import EpisodeSpec
 
 SPLITS = {"train": "data/keyposes", "validation": "data/val/keyposes"}
 
@@ -100,23 +97,15 @@ class FirstRotation:
 
 def oracle_run(params: Params, run: str, runs_root: str) -> dict[str, tuple[int, int, int]]:
     """Per task: (successes as the policy acts, with the demo's first rotation, episodes)."""
-    variant = params.train_runs.runs[run].variant
-    factory = TrainedPolicyFactory(params, variant, f"{runs_root}/{run}", "data/encoders", "data/language")
-    out = {}
-    for task in params.tasks:
-        demos = load_demo_keyposes(f"data/val/keyposes/{task}", f"data/val/demos/{task}")
-        env = factory.make_env(task)
-        plain = oracle = 0
-        try:
-            for demo in tqdm(demos, desc=f"{run} {task}", unit="episode", leave=False):
-                spec = EpisodeSpec(demo["episode"], demo["seed"], params.eval.max_keyposes)
-                plain += run_episode(env, factory.make_policy(task, spec), spec.seed, spec.max_keyposes).success
-                first = FirstRotation(factory.make_policy(task, spec), demo["keyposes"][0].quat_wxyz)
-                oracle += run_episode(env, first, spec.seed, spec.max_keyposes).success
-        finally:
-            env.close()
-        out[task] = (plain, oracle, len(demos))
-    return out
+    factory = policy_factory(params, run, runs_root)
+    counts = collections.defaultdict(lambda: [0, 0, 0])
+    for task, demo, env, spec in demo_episodes(params, factory, list(params.tasks), run):
+        c = counts[task]
+        c[0] += run_episode(env, factory.make_policy(task, spec), spec.seed, spec.max_keyposes).success
+        first = FirstRotation(factory.make_policy(task, spec), demo["keyposes"][0].quat_wxyz)
+        c[1] += run_episode(env, first, spec.seed, spec.max_keyposes).success
+        c[2] += 1
+    return {t: tuple(c) for t, c in counts.items()}
 
 
 def format_stats(run: str, split: str, s: TurnStats, turn_deg: float, hit_deg: float) -> str:
