@@ -30,7 +30,7 @@ class SeededPolicy:
         if self.mode == "unreachable":
             return Keypose(np.array([2.0, 0.0, 0.0]), Q, True, True)
         if self.mode == "dither":
-            return Keypose(goal + [0.01 * self.step, 0.0, 0.0], Q, True, True)
+            return Keypose(goal + [0.05 * self.step, 0.0, 0.0], Q, True, True)
         if self.step == 1:
             return Keypose(goal, Q, True, True)
         return Keypose(goal, Q, False, True)

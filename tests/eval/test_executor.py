@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fake_env import FakeEnv
 
-from hypertasr.eval.executor import EpisodeResult, run_episode
+from hypertasr.eval.executor import EpisodeResult, run_episode, stalled
 from hypertasr.eval.interface import (
     KEYPOSE_LIMIT,
     NO_PLAN,
@@ -89,11 +89,11 @@ def test_success():
 
 
 class Dither(GoalPolicy):
-    """Never closes and never asks for the same pose twice."""
+    """Never closes, and moves 5 cm with every keypose."""
 
     def act(self, obs, instruction):
         self.t += 1
-        return Keypose(obs.points[0, 0].astype(np.float64) + [0.01 * self.t, 0, 0], Q, True, True)
+        return Keypose(obs.points[0, 0].astype(np.float64) + [0.05 * self.t, 0, 0], Q, True, True)
 
 
 def test_keypose_limit():
@@ -110,6 +110,40 @@ def test_a_policy_repeating_a_skipped_keypose_is_stopped_as_stuck():
     closes = Scripted(kp(0.3, open=True), kp(0.3, open=True), kp(0.3, open=False), kp(0.31, open=False))
     res = run_episode(FakeEnv(), closes, seed=0, max_keyposes=4)
     assert res.failure_reason == KEYPOSE_LIMIT and res.planners == ["screw", "none", "none", "screw"]
+
+
+def _yaw(deg):
+    return np.array([np.cos(np.radians(deg) / 2), 0.0, 0.0, np.sin(np.radians(deg) / 2)])
+
+
+def test_a_policy_nudging_the_gripper_in_place_is_stopped_as_stuck():
+    # Four keyposes 15 mm apart, gripper open: three small moves in a row end the episode at the fourth.
+    nudges = Scripted(*[kp(0.1 + 0.015 * i) for i in range(8)])
+    res = run_episode(FakeEnv(), nudges, seed=0, max_keyposes=25)
+    assert res.failure_reason == STUCK and res.keyposes_used == 4 and res.planners == ["screw"] * 4
+    assert "under 20 mm and 10 deg" in res.detail
+    # A move of over 20 mm, a turn of over 10 degrees or a gripper change is progress: the count restarts.
+    for progress in (kp(0.1 + 0.045 + 0.02), Keypose(np.array([0.13, 0.0, 0.0]), _yaw(10.5), True, True),
+                     kp(0.145, open=False)):
+        rest = [Keypose(progress.position + [0.005 * i, 0, 0], progress.quat_wxyz, progress.open, True)
+                for i in range(1, 4)]
+        res = run_episode(FakeEnv(), Scripted(*[kp(0.1 + 0.015 * i) for i in range(3)], progress, *rest),
+                          seed=0, max_keyposes=25)
+        assert res.failure_reason == STUCK and res.keyposes_used == 7, progress
+
+
+def test_small_moves_compare_positions_turns_and_the_gripper():
+    a = kp(0.1)
+    assert stalled([a, kp(0.119), kp(0.138), kp(0.157)])
+    assert not stalled([a, kp(0.119), kp(0.138)])  # two moves are not enough
+    assert not stalled([a, kp(0.121), kp(0.14), kp(0.159)])  # 21 mm is not small
+    turned = Keypose(np.array([0.1, 0, 0]), _yaw(9.9), True, True)
+    assert stalled([a, turned, kp(0.1), turned])
+    # q and -q are the same rotation.
+    assert stalled([a, Keypose(np.array([0.1, 0, 0]), -Q, True, True), kp(0.1), kp(0.1)])
+    far_turn = Keypose(np.array([0.1, 0, 0]), _yaw(10.1), True, True)
+    assert not stalled([a, far_turn, kp(0.1), kp(0.1)])
+    assert not stalled([a, kp(0.1, open=False), kp(0.1, open=False), kp(0.1, open=False)])
 
 
 def test_no_plan_found_respects_the_collision_flag():

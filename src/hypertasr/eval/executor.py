@@ -4,10 +4,18 @@ Each step renders the front view, asks the policy for the next keypose, moves
 the arm there (respecting the keypose's ignore-collision flag), then sets the
 gripper and checks success.  The episode ends on success, on the first move
 that cannot be planned ("no plan found" / "pose unreachable"), after
-``max_keyposes`` keyposes ("keypose limit"), or when the policy asks twice in a row
-for a keypose the executor skips, one it is already at with the gripper as it is
-("stuck": a deterministic policy sees the same observation again and repeats
-itself until the limit).
+``max_keyposes`` keyposes ("keypose limit"), or as "stuck" when the policy stops
+making progress, by either of two rules:
+
+- it asks twice in a row for a keypose the executor skips, one it is already at
+  with the gripper as it is (a deterministic policy sees the same observation
+  again and repeats itself until the limit);
+- it stalls: each of its last ``STALL_MOVES`` keyposes is within ``STALL_MM`` and
+  ``STALL_DEG`` of the one it asked before, with the same gripper state.  No demo
+  of the suite makes even one such move (each of the 601 moves that keep the
+  gripper in the 250 training and validation demos travels 20 mm or turns 10
+  degrees or more), so the rule stops a policy that nudges the gripper in
+  place, never a demo's motion.
 
 An exception raised by the environment (a PhysX or planner error) ends the
 episode as a recorded "simulator error", never a crash of the evaluation.  An
@@ -20,6 +28,8 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from hypertasr.eval.interface import (
     FAILURE_REASONS,
     KEYPOSE_LIMIT,
@@ -27,11 +37,18 @@ from hypertasr.eval.interface import (
     SIM_ERROR,
     STUCK,
     EvalEnv,
+    Keypose,
     Policy,
 )
 
 STUCK_REPEATS = 2
 """Skipped keyposes in a row that end an episode as "stuck"."""
+STALL_MOVES = 3
+"""Small moves in a row, gripper unchanged, that end an episode as "stuck"."""
+STALL_MM = 20.0
+"""A move shorter than this (between two asked positions, in mm) is small ..."""
+STALL_DEG = 10.0
+"""... if it also turns the gripper by less than this (degrees)."""
 
 
 @dataclass
@@ -75,6 +92,25 @@ def _call_env(fn, *args):
         raise _EnvError(f"{type(exc).__name__}: {exc}") from exc
 
 
+def _small_move(a: Keypose, b: Keypose) -> bool:
+    """Whether keypose ``b`` is within STALL_MM and STALL_DEG of ``a``, with the same gripper state."""
+    if bool(a.open) != bool(b.open):
+        return False
+    if np.linalg.norm(np.asarray(b.position, float) - np.asarray(a.position, float)) * 1000.0 >= STALL_MM:
+        return False
+    qa, qb = np.asarray(a.quat_wxyz, float), np.asarray(b.quat_wxyz, float)
+    cos_half = abs(float(qa @ qb)) / (np.linalg.norm(qa) * np.linalg.norm(qb))
+    return float(np.degrees(2.0 * np.arccos(min(1.0, cos_half)))) < STALL_DEG
+
+
+def stalled(asked: list[Keypose]) -> bool:
+    """Whether each of the last STALL_MOVES asked keyposes is a small move from the one before."""
+    if len(asked) <= STALL_MOVES:
+        return False
+    tail = asked[-STALL_MOVES - 1:]
+    return all(_small_move(a, b) for a, b in zip(tail[:-1], tail[1:]))
+
+
 def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
                 variation: int | None = None) -> EpisodeResult:
     """Run one episode of ``policy`` in ``env`` from ``env.reset(seed, variation)``."""
@@ -92,11 +128,13 @@ def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
         var, instruction = int(_call_env(lambda: env.variation)), str(_call_env(lambda: env.instruction))
         policy.reset(seed)
         skipped = 0
+        asked: list[Keypose] = []
         while used < max_keyposes:
             t = time.perf_counter()
             kp = policy.act(obs, instruction)
             policy_s += time.perf_counter() - t
             used += 1
+            asked.append(kp)
             move = _call_env(env.move_to, kp.pose7, kp.ignore_collision)
             planners.append(move.planner)
             if not move.ok:
@@ -109,6 +147,11 @@ def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
             skipped = skipped + 1 if move.planner == "none" and kp.open == bool(obs.gripper_open > 0.5) else 0
             if skipped >= STUCK_REPEATS:
                 reason, detail = STUCK, f"the last {skipped} keyposes asked for no motion and no gripper change"
+                break
+            if stalled(asked):
+                reason = STUCK
+                detail = (f"the last {STALL_MOVES} keyposes each moved under {STALL_MM:g} mm and "
+                          f"{STALL_DEG:g} deg with the gripper unchanged")
                 break
             if used < max_keyposes:
                 obs = _call_env(env.observe)
