@@ -108,7 +108,7 @@ def stalled(asked: list[Keypose]) -> bool:
     if len(asked) <= STALL_MOVES:
         return False
     tail = asked[-STALL_MOVES - 1:]
-    return all(_small_move(a, b) for a, b in zip(tail[:-1], tail[1:]))
+    return all(_small_move(a, b) for a, b in zip(tail[:-1], tail[1:], strict=True))
 
 
 def run_episode(env: EvalEnv, policy: Policy, seed: int, max_keyposes: int = 25,
