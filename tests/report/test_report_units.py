@@ -92,6 +92,29 @@ def test_bad_eval_file_names_file_and_key(tmp_path):
         load_eval(tmp_path / "nope.json", ("pick_cube",))
 
 
+def test_a_stuck_episode_counts_as_the_keypose_limit_in_lengths(tmp_path):
+    src = FIXTURE / "runs" / "eval" / "3dda-0"
+    rows = (src / "episodes.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    i_reason, i_used, i_task, i_seed = (header.index(k) for k in ("failure_reason", "keyposes_used", "task",
+                                                                    "eval_seed"))
+    cells = rows[1].split(",")
+    task, seed, used = cells[i_task], int(cells[i_seed]), int(cells[i_used])
+    cells[i_reason], cells[i_used] = "stuck", "4"
+    csv_path = tmp_path / "episodes.csv"
+    csv_path.write_text("\n".join([rows[0], ",".join(cells), *rows[2:]]) + "\n")
+    tasks = ("pick_cube", "stack_cube")
+    plain = load_eval(src / "metrics.json", tasks, csv_path)
+    limited = load_eval(src / "metrics.json", tasks, csv_path, stuck=("stuck", 25))
+    n = sum(1 for r in rows[1:] if r.split(",")[i_task] == task and int(r.split(",")[i_seed]) == seed)
+    k = list(plain.eval_seeds).index(seed)
+    assert limited.tasks[task].length_per_seed[k] - plain.tasks[task].length_per_seed[k] == pytest.approx(21 / n)
+    before = load_eval(src / "metrics.json", tasks, src / "episodes.csv").tasks[task].length_per_seed[k]
+    assert plain.tasks[task].length_per_seed[k] == pytest.approx(before + (4 - used) / n)
+    # Other seeds and tasks are untouched.
+    assert limited.tasks["stack_cube"].length_per_seed == plain.tasks["stack_cube"].length_per_seed
+
+
 def test_report_params_errors_name_the_key(tmp_path):
     import yaml
 

@@ -159,10 +159,11 @@ def table11(r: Results) -> Table:
     if r.oracle is not None:
         o = [Cell(r.oracle.tasks[t].length_mean) for t in r.tasks]
         groups.append(("Reference", (("oracle", Cell(float(np.mean([c.value for c in o]))), *o, "–"),)))
-    return Table("table11_length", "Table 11 analogue: episode length (keyposes used, all episodes), mean ± std",
+    return Table("table11_length", "Table 11 analogue: episode length (keyposes, all episodes), mean ± std",
                  ("Variant", "Avg. length ↓", *r.tasks, "RLBench avg. (paper)"), tuple(groups),
                  label="tab:ours_length",
-                 note="Failed episodes count with the keyposes they used (up to the keypose limit). " + _replicates(r))
+                 note="Failed episodes count with the keyposes they used (up to the keypose limit); one the executor "
+                      "ended early as stuck counts as the full limit. " + _replicates(r))
 
 
 def table8(r: Results) -> Table:

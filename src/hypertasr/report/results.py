@@ -174,10 +174,14 @@ def _get(data: dict, key: str, path: Path, kind: type | tuple[type, ...]):
     return v
 
 
-def load_eval(path: Path, tasks: Sequence[str], episodes_csv: Path | None = None) -> EvalResult:
+def load_eval(path: Path, tasks: Sequence[str], episodes_csv: Path | None = None,
+              stuck: tuple[str, int] | None = None) -> EvalResult:
+    """A run's eval metrics; per-eval-seed episode lengths from ``episodes_csv`` if given (see
+    :func:`load_results` for ``stuck``)."""
     data = _read_json(path)
     raw_tasks = _get(data, "tasks", path, dict)
-    lengths = _episode_lengths(episodes_csv) if episodes_csv is not None and episodes_csv.is_file() else {}
+    lengths = (_episode_lengths(episodes_csv, stuck) if episodes_csv is not None and episodes_csv.is_file()
+               else {})
     eval_seeds = tuple(int(s) for s in data.get("eval_seeds", []))
     out = {}
     for t in tasks:
@@ -207,14 +211,17 @@ def load_eval(path: Path, tasks: Sequence[str], episodes_csv: Path | None = None
                       episodes_per_task=int(data.get("episodes_per_task", 0)), tasks=out)
 
 
-def _episode_lengths(path: Path) -> dict[str, dict[int, float]]:
-    """{task: {eval seed: mean keyposes used}} from an episodes.csv."""
+def _episode_lengths(path: Path, stuck: tuple[str, int] | None = None) -> dict[str, dict[int, float]]:
+    """{task: {eval seed: mean episode length}} from an episodes.csv: the keyposes used, or, for an
+    episode that ended for the reason ``stuck[0]``, ``stuck[1]`` keyposes."""
     acc: dict[str, dict[int, list[int]]] = {}
     with path.open(newline="") as f:
         for row in csv.DictReader(f):
             try:
-                acc.setdefault(row["task"], {}).setdefault(int(row["eval_seed"]), []).append(
-                    int(row["keyposes_used"]))
+                used = int(row["keyposes_used"])
+                if stuck is not None and row["failure_reason"] == stuck[0]:
+                    used = max(used, int(stuck[1]))
+                acc.setdefault(row["task"], {}).setdefault(int(row["eval_seed"]), []).append(used)
             except (KeyError, ValueError) as exc:
                 raise ResultsError(f"{path}: bad row {row} ({exc})") from None
     return {t: {s: float(np.mean(v)) for s, v in by.items()} for t, by in acc.items()}
@@ -264,9 +271,15 @@ def load_stage_times(folder: Path) -> dict[str, tuple[float, float]]:
 
 
 def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Sequence[tuple[str, int]],
-                 saliency_variants: Sequence[str] = (), saliency_tasks: Sequence[str] = ()) -> Results:
+                 saliency_variants: Sequence[str] = (), saliency_tasks: Sequence[str] = (),
+                 stuck: tuple[str, int] | None = None) -> Results:
     """Everything under ``root/runs`` for these (variant, train seed) runs and tasks; missing runs
-    are errors."""
+    are errors.
+
+    ``stuck``: (failure reason, keypose limit).  An episode the executor ended early for that reason
+    counts as the full limit in the episode lengths (Table 11, the length claims), as if it had run
+    on: the early end saves evaluation time, and must not make a policy that stops making progress
+    look fast."""
     root_runs = Path(root) / "runs"
     seeds: dict[str, tuple[int, ...]] = {}
     for v, s in runs:
@@ -280,7 +293,7 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
         secs = _get(t, "s_per_1k_steps", root_runs / "timing" / f"{name}.json", (int, float, type(None)))
         timing[v, s] = None if secs is None else float(secs)
         ev = root_runs / "eval" / name
-        evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv")
+        evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv", stuck)
     for v in seeds:
         for task in tasks:
             for kind in ("success", "failure"):
