@@ -122,12 +122,10 @@ offline:                # the offline keypose metric (offline@<variant>-<seed>) 
   noop_target_cm: 3.0   # ... while the target is more than 3 cm away
 eval:                   # closed-loop evaluation (eval@<variant>-<seed>) and the oracle
   seeds: [0, 1, 2, 3, 4]  # the paper: 5 eval seeds
-  # The paper: 25.  Here 3: the 18 runs x 5 seeds x 10 tasks x 3 = 2700 episodes at ~0.33 CPU s per
-  # keypose (render + policy + planning + simulation; make bench eval) and ~60 s start-up per stage, on
-  # 2 cores: demo-length episodes (~6 keyposes, the oracle's mean) 2700 x 6 x 0.33 / 2 = 45 min + 18 min
-  # = 63 min of the 1.5 h budget; every episode to the 25-keypose limit would take 3.4 h (the `stuck`
-  # rule now ends the episodes of a policy that repeats a skipped keypose, most limit-length ones before).
-  # The report's power table says what more episodes would buy.
+  # The paper: 25.  Here 3: 22 runs x 5 seeds x 10 tasks x 3 = 3300 episodes.  Most failures run to the
+  # 25-keypose limit unless one of the executor's two `stuck` rules ends them first (a skipped keypose
+  # asked for twice, or three small moves in a row).  The report gives the measured stage times, and its
+  # power table says what more episodes would buy.
   episodes_per_task: 3
   max_keyposes: 25      # the paper's limit
   workers: 2            # one simulator per core; results do not depend on it
