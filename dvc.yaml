@@ -571,6 +571,8 @@ stages:
       - src/hypertasr/__init__.py
       - src/hypertasr/config
       - src/hypertasr/errors.py
+      - src/hypertasr/eval/__init__.py
+      - src/hypertasr/eval/interface.py
       - src/hypertasr/io
       - src/hypertasr/models/__init__.py
       - src/hypertasr/models/variants.py
