@@ -34,7 +34,8 @@ stages:
         - demos
       outs:
         - data/demos/${item}
-        - runs/timing/stages/demos@${item}.json
+        - runs/timing/stages/demos@${item}.json:
+            cache: false
   keyposes:
     foreach: ${tasks}
     do:
@@ -67,7 +68,8 @@ stages:
         - keyposes
       outs:
         - data/keyposes/${item}
-        - runs/timing/stages/keyposes@${item}.json
+        - runs/timing/stages/keyposes@${item}.json:
+            cache: false
   val_demos:
     foreach: ${tasks}
     do:
@@ -92,7 +94,8 @@ stages:
         - val
       outs:
         - data/val/demos/${item}
-        - runs/timing/stages/val_demos@${item}.json
+        - runs/timing/stages/val_demos@${item}.json:
+            cache: false
   val_keyposes:
     foreach: ${tasks}
     do:
@@ -125,7 +128,8 @@ stages:
         - keyposes
       outs:
         - data/val/keyposes/${item}
-        - runs/timing/stages/val_keyposes@${item}.json
+        - runs/timing/stages/val_keyposes@${item}.json:
+            cache: false
   dataset:
     cmd: ${pins} python stages/dataset.py
     deps:
@@ -156,7 +160,8 @@ stages:
           cache: false
       - reports/tables/dataset.tex:
           cache: false
-      - runs/timing/stages/dataset.json
+      - runs/timing/stages/dataset.json:
+          cache: false
   language:
     cmd: ${pins} HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1 python stages/language.py
     deps:
@@ -180,7 +185,8 @@ stages:
       - language
     outs:
       - data/language
-      - runs/timing/stages/language.json
+      - runs/timing/stages/language.json:
+          cache: false
   progress_encoder:
     cmd: ${pins} python stages/progress_encoder.py
     deps:
@@ -219,7 +225,8 @@ stages:
       - progress_encoder
     outs:
       - data/encoders/progress_encoder
-      - runs/timing/stages/progress_encoder.json
+      - runs/timing/stages/progress_encoder.json:
+          cache: false
   backbone:
     cmd: ${pins} python stages/backbone.py
     deps:
@@ -258,7 +265,8 @@ stages:
       - backbone
     outs:
       - data/encoders/backbone
-      - runs/timing/stages/backbone.json
+      - runs/timing/stages/backbone.json:
+          cache: false
   train:
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
     do:
@@ -314,7 +322,8 @@ stages:
       outs:
         - runs/train/${key}
         - runs/timing/${key}.json
-        - runs/timing/stages/train@${key}.json
+        - runs/timing/stages/train@${key}.json:
+            cache: false
   oracle:
     # The executor's own score: every demo's ground-truth keyposes replayed on its seed
     # (keypose budget max(eval.max_keyposes, the demo's keyposes)); >= 95% per task.
@@ -360,9 +369,11 @@ stages:
       - eval.max_keyposes
       - keyposes.image_size
     outs:
-      - runs/oracle
+      - runs/oracle:  # metrics.json, episodes.csv: committed (the report reads them)
+          cache: false
       - runs/timing/oracle.csv
-      - runs/timing/stages/oracle.json
+      - runs/timing/stages/oracle.json:
+          cache: false
   eval:
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
     do:
@@ -429,7 +440,8 @@ stages:
         # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
         - runs/eval/${key}
         - runs/timing/eval/${key}.csv
-        - runs/timing/stages/eval@${key}.json
+        - runs/timing/stages/eval@${key}.json:
+            cache: false
   offline:
     # The offline keypose metric on the held-out validation demos: no simulator, seconds per run.
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
@@ -487,13 +499,52 @@ stages:
         - model
         - keyposes.image_size
         - progress_encoder.latent_dim
-      outs:
-        - runs/offline/${key}/samples.csv
-        - runs/offline/${key}/config.json
-        - runs/timing/stages/offline@${key}.json
+      outs:  # small, and the report reads them: committed to git
+        - runs/offline/${key}/samples.csv:
+            cache: false
+        - runs/offline/${key}/config.json:
+            cache: false
+        - runs/timing/stages/offline@${key}.json:
+            cache: false
       metrics:  # `dvc metrics show` lists every run's offline hit rates
         - runs/offline/${key}/metrics.json:
-            cache: true
+            cache: false
+  summary:
+    # The part of a run's outputs the report reads (train metrics and curves, train timing, eval
+    # metrics and episodes; the rollout run's frames), copied into runs/summary/<run>/ and committed
+    # to git, so that `dvc repro --single-item report` rebuilds the report without the DVC cache,
+    # and a DAG longer than a session can be run in parts on hosts that keep none (README).
+    foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
+    do:
+      cmd: ${pins} python stages/summary.py --run ${key}
+      deps:
+        - stages/summary.py
+        - runs/train/${key}
+        - runs/eval/${key}
+        - runs/timing/${key}.json
+        - src/hypertasr/__init__.py
+        - src/hypertasr/config
+        - src/hypertasr/errors.py
+        - src/hypertasr/io
+        - src/hypertasr/models/__init__.py
+        - src/hypertasr/models/variants.py
+        - src/hypertasr/pipeline/__init__.py
+        - src/hypertasr/pipeline/summary.py
+        - src/hypertasr/report/__init__.py
+        - src/hypertasr/report/summary.py
+        - src/hypertasr/sim/__init__.py
+        - src/hypertasr/sim/registry.py
+        - src/hypertasr/stage.py
+      params:
+        - profile
+        - report.rollout_variant
+      outs:
+        - runs/summary/${key}:
+            cache: false
+        - runs/timing/train/${key}.json:  # wall clock: kept out of the summary's bytes
+            cache: false
+        - runs/timing/stages/summary@${key}.json:
+            cache: false
   saliency:
     # Attention maps (paper Figure 3) of the variants the report shows.
     foreach: ${report.saliency_variants}
@@ -553,17 +604,22 @@ stages:
         - report.saliency_episode
         - report.saliency_seed
       outs:
-        - runs/saliency/${item}
-        - runs/timing/stages/saliency@${item}.json
+        - runs/saliency/${item}:  # committed to git: the report draws them
+            cache: false
+        - runs/timing/stages/saliency@${item}.json:
+            cache: false
   report:
-    # Reads every run of train_runs (train metrics and curves, runs/timing/<run>.json,
-    # runs/eval/<run>/), the oracle, the attention maps and the dataset table.
+    # Reads every run of train_runs (its summary: train metrics and curves, train timing, eval
+    # metrics and episodes), the offline metrics, the oracle, the attention maps, the stage times
+    # and the dataset table.
     cmd: ${pins} MPLBACKEND=Agg python stages/report.py
     deps:
       - stages/report.py
-      - runs/train
-      - runs/timing
-      - runs/eval
+      # git-tracked inputs only (cache: false outputs), so a clone without the DVC cache can
+      # rebuild the report: `dvc repro --single-item report`
+      - runs/summary
+      - runs/timing/train
+      - runs/timing/stages
       - runs/offline
       - runs/oracle
       - runs/saliency
@@ -680,13 +736,13 @@ plots:
       template: linear
       x: step
       y:
-        runs/train/gnfactor-0/live/plots/metrics/train/total.tsv: total
-        runs/train/gnfactor_hypertasr-0/live/plots/metrics/train/total.tsv: total
-        runs/train/gnfactor_hypertasr_distill-0/live/plots/metrics/train/total.tsv: total
-        runs/train/gnfactor_hypertasr_tau-0/live/plots/metrics/train/total.tsv: total
-        runs/train/gnfactor_hypertasr_theta_omega-0/live/plots/metrics/train/total.tsv: total
-        runs/train/3dda-0/live/plots/metrics/train/total.tsv: total
-        runs/train/3dda_transformer-0/live/plots/metrics/train/total.tsv: total
-        runs/train/3dda_hypertasr-0/live/plots/metrics/train/total.tsv: total
-        runs/train/3dda_hypertasr_tau-0/live/plots/metrics/train/total.tsv: total
-        runs/train/3dda_hypertasr_theta_omega-0/live/plots/metrics/train/total.tsv: total
+        runs/summary/gnfactor-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/gnfactor_hypertasr-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/gnfactor_hypertasr_distill-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/gnfactor_hypertasr_tau-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/gnfactor_hypertasr_theta_omega-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/3dda-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/3dda_transformer-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/3dda_hypertasr-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/3dda_hypertasr_tau-0/train/live/plots/metrics/train/total.tsv: total
+        runs/summary/3dda_hypertasr_theta_omega-0/train/live/plots/metrics/train/total.tsv: total

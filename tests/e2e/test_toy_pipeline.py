@@ -4,7 +4,8 @@ Checks that (1) every stage's output hashes equal the golden ones in
 tests/golden/toy_hashes.json (when this machine's platform class matches the
 golden's), (2) a forced second run gives identical hashes, and (3) a train stage
 and its upstream travel through a DVC remote (a local folder, and moto's S3) by
-the run-cache: a fresh clone restores them without running any (docs/cluster.md).
+the run-cache: a fresh clone restores them without running any (docs/cluster.md), and (4) a
+commit's git-tracked files alone rebuild the report.
 
 The golden file was made by another run, so when it applies it already checks
 run-to-run identity of every stage.  The forced second run repeats the stages where randomness
@@ -136,6 +137,39 @@ def test_profile_recorded(toy_runs):
     work, _, _, _ = toy_runs
     meta = json.loads(next((work / "data" / "keyposes").glob("*/meta.json")).read_text())
     assert meta["profile"] == "toy"
+
+
+def test_report_rebuilds_from_a_commit(toy_runs, tmp_path):
+    """What a commit of the toy run holds (its git-tracked files and dvc.lock; no DVC cache, no data/,
+    no weights, no rollouts) is enough to rebuild the report: `dvc repro --single-item report` in
+    such a clone, its report outputs deleted first, gives the toy run's report hashes.  This is how a
+    reviewer regenerates a table from a commit, and how a DAG longer than one session is finished
+    on a host that kept no cache (README)."""
+    work, first, _, _ = toy_runs
+    clone = tmp_path / "clone"
+    tracked = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=work,
+                             capture_output=True, check=True).stdout.decode().split("\0")
+    for f in filter(None, tracked):
+        if (work / f).is_file():
+            (clone / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(work / f, clone / f)
+    for absent in ("data", "runs/train", "runs/eval", ".dvc/cache"):
+        assert not (clone / absent).exists(), f"{absent} is committed: it should be DVC-cached"
+    summaries = sorted(p.name for p in (clone / "runs" / "summary").iterdir())
+    runs = sorted(k.partition("@")[2] for k in first if k.startswith("train@"))
+    assert summaries == runs
+    report_outs = [o for o in yaml.safe_load((clone / "dvc.yaml").read_text())["stages"]["report"]["outs"]]
+    for out in report_outs:
+        path = clone / (next(iter(out)) if isinstance(out, dict) else out)
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    env = dict(os.environ, DVC_NO_ANALYTICS="1", PYTHONPATH=str(clone / "src"))
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env["PATH"]
+    git = ["git", "-c", "user.email=ci@example.invalid", "-c", "user.name=ci"]
+    _run(["git", "init", "-q"], clone, env)
+    _run([*git, "add", "-A"], clone, env)
+    _run([*git, "commit", "-qm", "a commit of the toy run"], clone, env)
+    _run(["dvc", "repro", "--single-item", "report"], clone, env)
+    assert stage_hashes(clone / "dvc.lock")["report"] == first["report"]
 
 
 ROUNDTRIP = "train@gnfactor-0"

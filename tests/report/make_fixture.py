@@ -142,7 +142,8 @@ def main() -> None:
         for seed in RUNS[v]:
             rates = run_rates(base, seed)
             name = f"{v}-{seed}"
-            tr = runs / "train" / name
+            summary = runs / "summary" / name  # what summary@<run> copies of the train and eval outputs
+            tr = summary / "train"
             losses = [round(3.0 - 0.4 * i - (0.3 if "hypertasr" in v else 0.0) * i / 4 + 0.05 * seed, 4)
                       for i in range(5)]
             _json(tr / "metrics.json", {"variant": v, "seed": seed, "paradigm": paradigm, "parameters": PARAMS[v][0],
@@ -153,8 +154,8 @@ def main() -> None:
             (live / "total.tsv").write_text("step\ttotal\n" + "".join(f"{10 * i}\t{x}\n"
                                                                       for i, x in enumerate(losses)))
             secs = SECONDS[v] + 2.0 * seed
-            _json(runs / "timing" / f"{name}.json", {"s_per_1k_steps": secs, "wall_s": secs / 25})
-            _write_eval(runs / "eval" / name, v, rates, seed)
+            _json(runs / "timing" / "train" / f"{name}.json", {"s_per_1k_steps": secs, "wall_s": secs / 25})
+            _write_eval(summary / "eval", v, rates, seed)
             _stage_time(runs, f"train@{name}", secs * 0.04, secs * 0.07)
             _stage_time(runs, f"eval@{name}", 30.0 + seed, 50.0 + seed)
             _write_offline(runs / "offline" / name, v, rates, seed)
@@ -164,8 +165,8 @@ def main() -> None:
         _stage_time(runs, f"keyposes@{t}", 6.0, 5.5)
     _stage_time(runs, "oracle", 20.0, 35.0)
     # rollouts of 3dda_hypertasr: pick_cube has both; stack_cube has no failed episode
-    # (the eval stage's layout: rollouts/<task>_<kind>/frames.npy)
-    roll = runs / "eval" / "3dda_hypertasr-0" / "rollouts"
+    # (the eval stage's layout, rollouts/<task>_<kind>/frames.npy, in the rollout run's summary)
+    roll = runs / "summary" / "3dda_hypertasr-0" / "eval" / "rollouts"
     for name, frames in (("pick_cube_success", [_scene(k, "pick_cube") for k in range(3)]),
                          ("pick_cube_failure", [_scene(0, "pick_cube")] * 2),
                          ("stack_cube_success", [_scene(k, "stack_cube") for k in range(4)])):

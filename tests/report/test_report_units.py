@@ -78,7 +78,7 @@ def test_unit_of_replication_is_the_training_run():
 
 
 def test_bad_eval_file_names_file_and_key(tmp_path):
-    data = json.loads((FIXTURE / "runs" / "eval" / "3dda-0" / "metrics.json").read_text())
+    data = json.loads((FIXTURE / "runs" / "summary" / "3dda-0" / "eval" / "metrics.json").read_text())
     del data["tasks"]["stack_cube"]["success_per_seed"]
     p = tmp_path / "metrics.json"
     p.write_text(json.dumps(data))
@@ -93,7 +93,7 @@ def test_bad_eval_file_names_file_and_key(tmp_path):
 
 
 def test_a_stuck_episode_counts_as_the_keypose_limit_in_lengths(tmp_path):
-    src = FIXTURE / "runs" / "eval" / "3dda-0"
+    src = FIXTURE / "runs" / "summary" / "3dda-0" / "eval"
     rows = (src / "episodes.csv").read_text().splitlines()
     header = rows[0].split(",")
     i_reason, i_used, i_task, i_seed = (header.index(k) for k in ("failure_reason", "keyposes_used", "task",
@@ -144,7 +144,7 @@ def test_run_without_timed_steps_shows_a_dash(tmp_path):
     root = tmp_path / "root"
     shutil.copytree(FIXTURE, root)
     for seed in RUNS[VARIANTS[0]]:  # every run of the variant: none timed
-        t = root / "runs" / "timing" / f"{VARIANTS[0]}-{seed}.json"
+        t = root / "runs" / "timing" / "train" / f"{VARIANTS[0]}-{seed}.json"
         t.write_text(json.dumps({**json.loads(t.read_text()), "s_per_1k_steps": None}))
     runs = [(v, s) for v in VARIANTS for s in RUNS[v]]
     table = table8(load_results(root, "fixture", TASKS, runs, SALIENCY, TASKS))

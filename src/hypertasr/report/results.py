@@ -1,12 +1,14 @@
 """Load every upstream output the report reads into validated, typed records.
 
-Inputs (paths relative to the repository root):
+Inputs (paths relative to the repository root), every one a git-tracked (``cache: false``) output,
+so that the report can be rebuilt from a commit without the DVC cache:
 
-- ``runs/train/<variant>-<seed>/metrics.json`` and its dvclive curves
-  ``live/plots/metrics/train/<name>.tsv`` (columns ``step``, ``<name>``);
-- ``runs/timing/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``);
-- ``runs/eval/<variant>-<seed>/metrics.json``, ``episodes.csv`` and
-  ``rollouts/<task>_{success,failure}/frames.npy``;
+- ``runs/summary/<variant>-<seed>/`` (:mod:`hypertasr.report.summary`): the run's
+  ``train/metrics.json`` and dvclive curves ``train/live/plots/metrics/train/<name>.tsv``
+  (columns ``step``, ``<name>``);
+  ``eval/metrics.json``, ``eval/episodes.csv``, and for the runs of ``report.rollout_variant``
+  ``eval/rollouts/<task>_{success,failure}/frames.npy``;
+- ``runs/timing/train/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``; summary@ copies it);
 - ``runs/oracle/metrics.json``;
 - ``runs/offline/<variant>-<seed>/metrics.json`` (the offline keypose metric; optional, but
   then for every run);
@@ -287,17 +289,21 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
     train, evals, timing, rollouts = {}, {}, {}, {}
     for v, s in runs:
         name = f"{v}-{s}"
-        train[v, s] = load_train(root_runs / "train" / name)
-        t = _read_json(root_runs / "timing" / f"{name}.json")
+        summary = root_runs / "summary" / name
+        if not summary.is_dir():
+            raise ResultsError(f"{summary}: missing (run `dvc repro summary@{name}`)")
+        train[v, s] = load_train(summary / "train")
+        t_path = root_runs / "timing" / "train" / f"{name}.json"
+        t = _read_json(t_path)
         # None: the run resumed from its final checkpoint, so it timed no steps.
-        secs = _get(t, "s_per_1k_steps", root_runs / "timing" / f"{name}.json", (int, float, type(None)))
+        secs = _get(t, "s_per_1k_steps", t_path, (int, float, type(None)))
         timing[v, s] = None if secs is None else float(secs)
-        ev = root_runs / "eval" / name
+        ev = summary / "eval"
         evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv", stuck)
-    for v in seeds:
+    for v in seeds:  # the lowest seed's rollouts (the summaries of report.rollout_variant carry them)
         for task in tasks:
             for kind in ("success", "failure"):
-                p = root_runs / "eval" / f"{v}-{seeds[v][0]}" / "rollouts" / f"{task}_{kind}"
+                p = root_runs / "summary" / f"{v}-{seeds[v][0]}" / "eval" / "rollouts" / f"{task}_{kind}"
                 if (p / "frames.npy").is_file():
                     rollouts[v, task, kind] = p
     offline_files = {(v, s): root_runs / "offline" / f"{v}-{s}" / "metrics.json" for v, s in runs}
