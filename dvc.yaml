@@ -34,6 +34,7 @@ stages:
         - demos
       outs:
         - data/demos/${item}
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/demos@${item}.json:
             cache: false
   keyposes:
@@ -68,6 +69,7 @@ stages:
         - keyposes
       outs:
         - data/keyposes/${item}
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/keyposes@${item}.json:
             cache: false
   val_demos:
@@ -94,6 +96,7 @@ stages:
         - val
       outs:
         - data/val/demos/${item}
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/val_demos@${item}.json:
             cache: false
   val_keyposes:
@@ -128,6 +131,7 @@ stages:
         - keyposes
       outs:
         - data/val/keyposes/${item}
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/val_keyposes@${item}.json:
             cache: false
   dataset:
@@ -160,6 +164,7 @@ stages:
           cache: false
       - reports/tables/dataset.tex:
           cache: false
+    metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
       - runs/timing/stages/dataset.json:
           cache: false
   language:
@@ -185,6 +190,7 @@ stages:
       - language
     outs:
       - data/language
+    metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
       - runs/timing/stages/language.json:
           cache: false
   progress_encoder:
@@ -225,6 +231,7 @@ stages:
       - progress_encoder
     outs:
       - data/encoders/progress_encoder
+    metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
       - runs/timing/stages/progress_encoder.json:
           cache: false
   backbone:
@@ -265,6 +272,7 @@ stages:
       - backbone
     outs:
       - data/encoders/backbone
+    metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
       - runs/timing/stages/backbone.json:
           cache: false
   train:
@@ -322,6 +330,7 @@ stages:
       outs:
         - runs/train/${key}
         - runs/timing/${key}.json
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/train@${key}.json:
             cache: false
   oracle:
@@ -372,6 +381,7 @@ stages:
       - runs/oracle:  # metrics.json, episodes.csv: committed (the report reads them)
           cache: false
       - runs/timing/oracle.csv
+    metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
       - runs/timing/stages/oracle.json:
           cache: false
   eval:
@@ -440,6 +450,7 @@ stages:
         # metrics.json inside is what `dvc metrics show/diff` reads (top-level `metrics:`).
         - runs/eval/${key}
         - runs/timing/eval/${key}.csv
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/eval@${key}.json:
             cache: false
   offline:
@@ -499,19 +510,18 @@ stages:
         - model
         - keyposes.image_size
         - progress_encoder.latent_dim
-      outs:  # small, and the report reads them: committed to git
-        - runs/offline/${key}/samples.csv:
-            cache: false
-        - runs/offline/${key}/config.json:
-            cache: false
-        - runs/timing/stages/offline@${key}.json:
-            cache: false
-      metrics:  # `dvc metrics show` lists every run's offline hit rates
+      outs:
+        - runs/offline/${key}/samples.csv
+        - runs/offline/${key}/config.json
+      metrics:  # `dvc metrics show` lists every run's offline hit rates (summary@ commits a copy)
         - runs/offline/${key}/metrics.json:
+            cache: true
+        - runs/timing/stages/offline@${key}.json:  # committed: the report's stage times
             cache: false
   summary:
-    # The part of a run's outputs the report reads (train metrics and curves, train timing, eval
-    # metrics and episodes; the rollout run's frames), copied into runs/summary/<run>/ and committed
+    # The part of a run's outputs the report reads (train metrics and curves, eval metrics and
+    # episodes, the offline metric; the rollout frames of report.rollout_variant's runs), copied
+    # into runs/summary/<run>/ (the train timing into runs/timing/train/) and committed
     # to git, so that `dvc repro --single-item report` rebuilds the report without the DVC cache,
     # and a DAG longer than a session can be run in parts on hosts that keep none (README).
     foreach: ${train_runs.runs}  # <variant>-<seed>: {variant, seed}
@@ -521,6 +531,7 @@ stages:
         - stages/summary.py
         - runs/train/${key}
         - runs/eval/${key}
+        - runs/offline/${key}/metrics.json
         - runs/timing/${key}.json
         - src/hypertasr/__init__.py
         - src/hypertasr/config
@@ -543,6 +554,7 @@ stages:
             cache: false
         - runs/timing/train/${key}.json:  # wall clock: kept out of the summary's bytes
             cache: false
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/summary@${key}.json:
             cache: false
   saliency:
@@ -606,6 +618,7 @@ stages:
       outs:
         - runs/saliency/${item}:  # committed to git: the report draws them
             cache: false
+      metrics:  # committed: the report's stage times (a metric, so the run-cache keeps the stage)
         - runs/timing/stages/saliency@${item}.json:
             cache: false
   report:
@@ -620,7 +633,6 @@ stages:
       - runs/summary
       - runs/timing/train
       - runs/timing/stages
-      - runs/offline
       - runs/oracle
       - runs/saliency
       - reports/tables/dataset.md

@@ -18,8 +18,10 @@ again instead of being restored.
 - it runs ``dvc push --run-cache`` (with ``--with-deps`` when targets are given);
 - it pushes the outputs of every remaining entry.
 
-Entries of stages with ``cache: false`` outputs (``dataset``, ``report``) are left alone. Their
-bytes never travel (docs/cluster.md).
+DVC keeps no run-cache entry for a stage with a ``cache: false`` output that is not a metric or a
+plot (``dataset``, ``oracle``, ``saliency@``, ``summary@``, ``report``): those outputs are committed
+to git instead, and such a stage runs again in a clone that lacks its other outputs (docs/cluster.md).
+Every stage's timing record is a ``cache: false`` metric, which DVC does keep in the entry.
 """
 
 from __future__ import annotations
@@ -85,7 +87,7 @@ def push(root: str | Path = ".", targets: Sequence[str] = (), remote: str | None
                 continue
             stage = cache._create_stage(entry, wdir=repo.root_dir)
             if not all(out.use_cache for out in stage.outs):
-                continue  # cache: false outputs never travel; DVC runs such a stage again
+                continue  # cache: false outputs travel in git, not here
             if any(out.changed_cache() for out in stage.outs):
                 Path(cache._get_cache_path(key, value)).unlink()
                 report.dropped.append(entry["cmd"])

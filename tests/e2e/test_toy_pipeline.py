@@ -66,7 +66,8 @@ def _copy_repo(dst: Path) -> None:
                            capture_output=True, check=True).stdout.decode().split("\0")
     for f in filter(None, files):
         src = ROOT / f
-        if f == "dvc.lock" or not src.is_file():
+        # The default profile's committed outputs (dvc.lock, runs/) are not inputs of the toy run.
+        if f == "dvc.lock" or f.startswith("runs/") or not src.is_file():
             continue
         (dst / f).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src, dst / f)

@@ -158,7 +158,7 @@ def main() -> None:
             _write_eval(summary / "eval", v, rates, seed)
             _stage_time(runs, f"train@{name}", secs * 0.04, secs * 0.07)
             _stage_time(runs, f"eval@{name}", 30.0 + seed, 50.0 + seed)
-            _write_offline(runs / "offline" / name, v, rates, seed)
+            _write_offline(summary / "offline", v, rates, seed)
     _write_eval(runs / "oracle", "oracle", ORACLE, None)
     for t in TASKS:
         _stage_time(runs, f"demos@{t}", 12.5, 11.0)

@@ -18,7 +18,7 @@ CURVES = Path("live") / "plots" / "metrics" / "train"
 
 def _run_outputs(root: Path) -> tuple[Path, Path, Path]:
     """runs/train/<run> and runs/eval/<run> as the train and eval stages lay them out (weights and
-    configs included: the summary must leave them), and a timing record."""
+    configs included: the summary must leave them), an offline metric and a timing record."""
     fixture = Path(__file__).parent / "fixtures" / "root" / "runs" / "summary" / "3dda_hypertasr-0"
     train, ev = root / "train", root / "eval"
     (train / CURVES).mkdir(parents=True)
@@ -32,9 +32,12 @@ def _run_outputs(root: Path) -> tuple[Path, Path, Path]:
     (ev / "episodes.csv").write_bytes((fixture / "eval" / "episodes.csv").read_bytes())
     (ev / "config.json").write_text("{}\n")
     np.save(ev / "rollouts" / "pick_cube_success" / "frames.npy", np.arange(2 * 4 * 4 * 3, dtype=np.uint8).reshape(2, 4, 4, 3))
+    offline = root / "offline" / "metrics.json"
+    offline.parent.mkdir()
+    offline.write_bytes((fixture / "offline" / "metrics.json").read_bytes())
     timing = root / "timing.json"
     timing.write_text(json.dumps({"s_per_1k_steps": 12.5}) + "\n")
-    return train, ev, timing
+    return train, ev, offline, timing
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
@@ -42,12 +45,14 @@ def _tree(folder: Path) -> dict[str, bytes]:
 
 
 def test_copies_exactly_the_report_inputs(tmp_path):
-    train, ev, timing = _run_outputs(tmp_path)
+    train, ev, offline, timing = _run_outputs(tmp_path)
     out = tmp_path / "summary"
-    summarise_run(train, ev, out, rollouts=False)
+    summarise_run(train, ev, offline, out, rollouts=False)
     got = _tree(out)
-    assert sorted(got) == ["eval/episodes.csv", "eval/metrics.json", "train/live/plots/metrics/train/position.tsv",
-                           "train/live/plots/metrics/train/total.tsv", "train/metrics.json"]
+    assert sorted(got) == ["eval/episodes.csv", "eval/metrics.json", "offline/metrics.json",
+                           "train/live/plots/metrics/train/position.tsv", "train/live/plots/metrics/train/total.tsv",
+                           "train/metrics.json"]
+    assert got["offline/metrics.json"] == offline.read_bytes()
     assert got["eval/episodes.csv"] == (ev / "episodes.csv").read_bytes()
     assert got["train/metrics.json"] == (train / "metrics.json").read_bytes()
     # The report's loaders read the summary as they read the run's own folders.
@@ -58,28 +63,28 @@ def test_copies_exactly_the_report_inputs(tmp_path):
 
 
 def test_the_rollout_run_carries_its_frames(tmp_path):
-    train, ev, timing = _run_outputs(tmp_path)
+    train, ev, offline, timing = _run_outputs(tmp_path)
     out = tmp_path / "summary"
-    written = summarise_run(train, ev, out, rollouts=True)
+    written = summarise_run(train, ev, offline, out, rollouts=True)
     frames = out / "eval" / "rollouts" / "pick_cube_success" / "frames.npy"
     assert frames in written
     assert frames.read_bytes() == (ev / "rollouts" / "pick_cube_success" / "frames.npy").read_bytes()
 
 
 def test_a_missing_input_fails_and_keeps_the_previous_summary(tmp_path):
-    train, ev, timing = _run_outputs(tmp_path)
+    train, ev, offline, timing = _run_outputs(tmp_path)
     out = tmp_path / "summary"
-    summarise_run(train, ev, out, rollouts=False)
+    summarise_run(train, ev, offline, out, rollouts=False)
     before = _tree(out)
     (ev / "episodes.csv").unlink()
     with pytest.raises(SummaryError, match="episodes.csv: missing"):
-        summarise_run(train, ev, out, rollouts=False)
+        summarise_run(train, ev, offline, out, rollouts=False)
     assert _tree(out) == before
     assert not (tmp_path / "summary.tmp").exists()
 
 
 def test_timing_is_copied_beside_not_into_the_summary(tmp_path):
-    _, _, timing = _run_outputs(tmp_path)
+    _, _, _, timing = _run_outputs(tmp_path)
     dst = tmp_path / "timing" / "train" / "3dda-0.json"
     dst.parent.mkdir(parents=True)
     dst.write_text("old\n")
@@ -90,11 +95,11 @@ def test_timing_is_copied_beside_not_into_the_summary(tmp_path):
 
 
 def test_no_curves_is_an_error(tmp_path):
-    train, ev, timing = _run_outputs(tmp_path)
+    train, ev, offline, timing = _run_outputs(tmp_path)
     for f in (train / CURVES).glob("*.tsv"):
         f.unlink()
     with pytest.raises(SummaryError, match="no training curves"):
-        summarise_run(train, ev, tmp_path / "summary", rollouts=False)
+        summarise_run(train, ev, offline, tmp_path / "summary", rollouts=False)
 
 
 def test_stage_reports_a_missing_run_in_one_line(tmp_path):

@@ -6,12 +6,11 @@ so that the report can be rebuilt from a commit without the DVC cache:
 - ``runs/summary/<variant>-<seed>/`` (:mod:`hypertasr.report.summary`): the run's
   ``train/metrics.json`` and dvclive curves ``train/live/plots/metrics/train/<name>.tsv``
   (columns ``step``, ``<name>``);
-  ``eval/metrics.json``, ``eval/episodes.csv``, and for the runs of ``report.rollout_variant``
+  ``eval/metrics.json``, ``eval/episodes.csv``, ``offline/metrics.json`` (the offline keypose
+  metric; optional, but then for every run), and for the runs of ``report.rollout_variant``
   ``eval/rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/timing/train/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``; summary@ copies it);
 - ``runs/oracle/metrics.json``;
-- ``runs/offline/<variant>-<seed>/metrics.json`` (the offline keypose metric; optional, but
-  then for every run);
 - ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`);
 - ``runs/timing/stages/<stage>.json`` (every stage's wall and CPU seconds; optional).
 
@@ -306,7 +305,7 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
                 p = root_runs / "summary" / f"{v}-{seeds[v][0]}" / "eval" / "rollouts" / f"{task}_{kind}"
                 if (p / "frames.npy").is_file():
                     rollouts[v, task, kind] = p
-    offline_files = {(v, s): root_runs / "offline" / f"{v}-{s}" / "metrics.json" for v, s in runs}
+    offline_files = {(v, s): root_runs / "summary" / f"{v}-{s}" / "offline" / "metrics.json" for v, s in runs}
     present = [k for k, p in offline_files.items() if p.is_file()]
     if present and len(present) < len(offline_files):
         missing = next(p for p in offline_files.values() if not p.is_file())

@@ -7,14 +7,15 @@ byte for byte, what :func:`hypertasr.report.results.load_results` reads of them 
 
 - ``train/metrics.json`` and the dvclive curves ``train/live/plots/metrics/train/<name>.tsv``;
 - ``eval/metrics.json`` and ``eval/episodes.csv``;
+- ``offline/metrics.json`` (``runs/offline/<run>/metrics.json``, the offline keypose metric);
 - ``eval/rollouts/<task>_{success,failure}/frames.npy``, for the runs of the variant whose rollout
   strips the report draws (``report.rollout_variant``; it draws the lowest seed's).
 
 The run's training speed (``runs/timing/<run>.json``, wall clock) goes to ``runs/timing/train/<run>.json``
 instead, beside the other timing records: its bytes change from run to run, and the summary's must not.
 
-So the report stage reads git-tracked files only (the summaries, the offline metrics, the oracle,
-the attention maps and the stage times), and ``dvc repro --single-item report`` rebuilds every
+So the report stage reads git-tracked files only (the summaries, the oracle, the attention maps and
+the stage times), and ``dvc repro --single-item report`` rebuilds every
 table and figure from a commit without the cache.  The same lets a DAG longer than one working
 session be run in parts on hosts that keep no cache: each part commits its runs' summaries.
 """
@@ -53,7 +54,8 @@ def copy_timing(src: str | Path, dst: str | Path) -> Path:
     return dst
 
 
-def summarise_run(train_dir: str | Path, eval_dir: str | Path, out_dir: str | Path, *, rollouts: bool) -> list[Path]:
+def summarise_run(train_dir: str | Path, eval_dir: str | Path, offline_metrics: str | Path, out_dir: str | Path, *,
+                  rollouts: bool) -> list[Path]:
     """Copy one run's report inputs into ``out_dir`` (replacing it; see the module text); returns
     the files written, sorted.  ``rollouts``: also copy the eval rollouts' frames."""
     train_dir, eval_dir, out_dir = Path(train_dir), Path(eval_dir), Path(out_dir)
@@ -62,7 +64,8 @@ def summarise_run(train_dir: str | Path, eval_dir: str | Path, out_dir: str | Pa
             raise SummaryError(f"{folder}: missing (run `dvc repro {stage}@{folder.name}`)")
     jobs = [(train_dir / "metrics.json", Path("train") / "metrics.json"),
             (eval_dir / "metrics.json", Path("eval") / "metrics.json"),
-            (eval_dir / "episodes.csv", Path("eval") / "episodes.csv")]
+            (eval_dir / "episodes.csv", Path("eval") / "episodes.csv"),
+            (Path(offline_metrics), Path("offline") / "metrics.json")]
     curves = sorted((train_dir / CURVES).glob("*.tsv"))
     if not curves:
         raise SummaryError(f"{train_dir / CURVES}: no training curves (*.tsv)")
