@@ -657,6 +657,7 @@ stages:
       - src/hypertasr/report/paper.py
       - src/hypertasr/report/power.py
       - src/hypertasr/report/results.py
+      - src/hypertasr/report/summary.py
       - src/hypertasr/report/tables.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/registry.py

@@ -1,6 +1,7 @@
 """Stage report: every table, figure and the paper-vs-ours page under reports/.
 
-Reads runs/train/*, runs/timing/*, runs/eval/*, runs/oracle/, runs/saliency/* and
+Reads only git-tracked outputs: runs/summary/* (each run's train, eval and offline results),
+runs/timing/train/* and runs/timing/stages/*, runs/oracle/, runs/saliency/* and
 reports/tables/dataset.md; params `profile`, `tasks`, `train_runs`, `report`, and the
 `model`, `train`, `variants`, `keyposes`, `eval` values the hyperparameter tables show.
 Writes reports/index.html (self-contained), reports/README.md, reports/tables/*.{md,tex},

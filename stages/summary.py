@@ -1,12 +1,12 @@
 """Stage summary@<variant>-<seed>: the small part of one run's outputs the report reads, for git.
 
 Copies, byte for byte, runs/train/<run>/metrics.json and its training curves
-(live/plots/metrics/train/*.tsv), runs/eval/<run>/metrics.json and episodes.csv,
-runs/offline/<run>/metrics.json, and for the runs
-of `report.rollout_variant` their rollout frames (runs/eval/<run>/rollouts/*/frames.npy), into
-runs/summary/<run>/; and runs/timing/<run>.json (wall clock) to runs/timing/train/<run>.json.
-Both are committed (cache: false), so the report can be rebuilt from a commit with `dvc repro --single-item report`
-on a clone that has no DVC cache.  Reads param `report.rollout_variant`.
+(live/plots/metrics/train/*.tsv), runs/eval/<run>/metrics.json and episodes.csv, and
+runs/offline/<run>/metrics.json (for runs of `report.rollout_variant` also the rollout frames,
+runs/eval/<run>/rollouts/*/frames.npy) into runs/summary/<run>/; and runs/timing/<run>.json (wall
+clock) to runs/timing/train/<run>.json.  Both are committed (cache: false), so the report can be
+rebuilt from a commit with `dvc repro --single-item report` on a clone that has no DVC cache.
+Reads param `report.rollout_variant`.
 """
 
 from hypertasr import stage

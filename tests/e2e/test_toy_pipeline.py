@@ -159,8 +159,7 @@ def test_report_rebuilds_from_a_commit(toy_runs, tmp_path):
     summaries = sorted(p.name for p in (clone / "runs" / "summary").iterdir())
     runs = sorted(k.partition("@")[2] for k in first if k.startswith("train@"))
     assert summaries == runs
-    report_outs = [o for o in yaml.safe_load((clone / "dvc.yaml").read_text())["stages"]["report"]["outs"]]
-    for out in report_outs:
+    for out in yaml.safe_load((clone / "dvc.yaml").read_text())["stages"]["report"]["outs"]:
         path = clone / (next(iter(out)) if isinstance(out, dict) else out)
         shutil.rmtree(path) if path.is_dir() else path.unlink()
     env = dict(os.environ, DVC_NO_ANALYTICS="1", PYTHONPATH=str(clone / "src"))

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CURVES = Path("live") / "plots" / "metrics" / "train"
 
 
-def _run_outputs(root: Path) -> tuple[Path, Path, Path]:
+def _run_outputs(root: Path) -> tuple[Path, Path, Path, Path]:
     """runs/train/<run> and runs/eval/<run> as the train and eval stages lay them out (weights and
     configs included: the summary must leave them), an offline metric and a timing record."""
     fixture = Path(__file__).parent / "fixtures" / "root" / "runs" / "summary" / "3dda_hypertasr-0"

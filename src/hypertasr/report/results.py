@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hypertasr.report.summary import CURVES
+
 
 class ResultsError(ValueError):
     """An upstream output is missing or does not fit its schema; the message names the file."""
@@ -258,7 +260,7 @@ def load_train(run_dir: Path) -> TrainResult:
         trainable_parameters=int(_get(data, "trainable_parameters", path, int)),
         steps=int(_get(data, "steps", path, int)),
         final_losses={k: float(v) for k, v in sorted(_get(data, "final_losses", path, dict).items())},
-        curves=load_curves(run_dir / "live" / "plots" / "metrics" / "train"))
+        curves=load_curves(run_dir / CURVES))
 
 
 def load_stage_times(folder: Path) -> dict[str, tuple[float, float]]:

@@ -15,8 +15,8 @@ The run's training speed (``runs/timing/<run>.json``, wall clock) goes to ``runs
 instead, beside the other timing records: its bytes change from run to run, and the summary's must not.
 
 So the report stage reads git-tracked files only (the summaries, the oracle, the attention maps and
-the stage times), and ``dvc repro --single-item report`` rebuilds every
-table and figure from a commit without the cache.  The same lets a DAG longer than one working
+the stage times), and ``dvc repro --single-item report`` rebuilds every table and figure from a
+commit without the cache.  The same lets a DAG longer than one working
 session be run in parts on hosts that keep no cache: each part commits its runs' summaries.
 """
 
@@ -37,17 +37,20 @@ class SummaryError(InputError, ValueError):
     """An upstream output the summary copies is missing."""
 
 
-def _copy(src: Path, dst: Path) -> Path:
+def _require(src: Path) -> None:
     if not src.is_file():
         raise SummaryError(f"{src}: missing (its stage has not run, or failed)")
+
+
+def _copy(src: Path, dst: Path) -> None:
     dst.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(src, dst)
-    return dst
 
 
 def copy_timing(src: str | Path, dst: str | Path) -> Path:
     """Copy a run's timing record (``runs/timing/<run>.json``) to ``dst``, replacing it."""
     src, dst = Path(src), Path(dst)
+    _require(src)
     tmp = dst.with_name(dst.name + ".tmp")
     _copy(src, tmp)
     tmp.replace(dst)
@@ -74,8 +77,7 @@ def summarise_run(train_dir: str | Path, eval_dir: str | Path, offline_metrics: 
         frames = sorted((eval_dir / ROLLOUTS).glob("*/frames.npy"))
         jobs += [(f, Path("eval") / ROLLOUTS / f.parent.name / f.name) for f in frames]
     for src, _ in jobs:  # check everything before writing anything
-        if not src.is_file():
-            raise SummaryError(f"{src}: missing (its stage has not run, or failed)")
+        _require(src)
     # Written beside, then swapped in: a failure leaves the previous summary as it was.
     tmp = out_dir.with_name(out_dir.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
