@@ -520,7 +520,7 @@ stages:
             cache: false
   summary:
     # The part of a run's outputs the report reads (train metrics and curves, eval metrics and
-    # episodes, the offline metric; the rollout frames of report.rollout_variant's runs), copied
+    # episodes, the offline metric; the rollout frames of report.rollout_variant's lowest seed), copied
     # into runs/summary/<run>/ (the train timing into runs/timing/train/) and committed
     # to git, so that `dvc repro --single-item report` rebuilds the report without the DVC cache,
     # and a DAG longer than a session can be run in parts on hosts that keep none (README).
@@ -549,6 +549,7 @@ stages:
       params:
         - profile
         - report.rollout_variant
+        - train_runs  # the rollout variant's lowest seed carries the frames
       outs:
         - runs/summary/${key}:
             cache: false

@@ -22,7 +22,7 @@ val:
   per_task: 5
   seed_start: 30000000
 keyposes:
-  image_size: 128
+  image_size: 256
   stop_velocity: 0.1
   stop_buffer: 4
   depth_max: 2.0
@@ -57,6 +57,7 @@ backbone:
   blocks: 2
   mask_ratio: 0.5
   mask_patch: 8
+  crop: 128
   train:
     steps: 1000
     batch_size: 32
@@ -77,6 +78,7 @@ scene_bounds:
 - 0.33
 - 0.64
 model:
+  voxel_image_size: 128
   voxel_size: 20
   voxel_encoder_width: 16
   voxel_feature_dim: 32
@@ -91,6 +93,7 @@ model:
   diffusion_prediction: sample
   pc_position: pointer
   pointer_radius: 0.06
+  pc_token_pool: 2
   voxel_adapter_width: 8
   hypernet_steps: 8
   hypernet_rank: 8

@@ -14,7 +14,7 @@ val:                    # held-out validation demos for the offline metric (val_
   per_task: 5
   seed_start: 30000000  # its own seed range, disjoint from the training demos' and the eval seeds
 keyposes:
-  image_size: 128       # GNFactor's setting
+  image_size: 256       # rendered; the point-cloud policy reads 256 (3DDA: 256), the voxel policy model.voxel_image_size
   stop_velocity: 0.1
   stop_buffer: 4
   depth_max: 2.0
@@ -36,11 +36,13 @@ backbone:               # stands in for 3DDA's frozen CLIP ResNet-50; masked-aut
   blocks: 2
   mask_ratio: 0.5
   mask_patch: 8
+  crop: 128             # pretrain on 128 x 128 windows of the 256 images: the cost of 128, the same features (docs/experiments.md)
   train: {steps: 1000, batch_size: 32, optimizer: adamw, lr: 0.001, weight_decay: 0.05,
           schedule: cosine, warmup: 100, grad_clip: 0.0, checkpoint_every: 500, log_every: 50,
           num_threads: 1}
 scene_bounds: [-0.40, -0.33, -0.02, 0.26, 0.33, 0.64]  # a 0.66 m cube: every demo target and object
 model:                  # sizes; scene_bounds, image_size and psi_dim come from the keys above
+  voxel_image_size: 128 # GNFactor's setting; at 256 the voxel policy gained nothing and cost more (docs/experiments.md)
   voxel_size: 20        # 3.3 cm voxels (paper: 100 over 1 m); 24 projects to 2.35 CPU-hours of training
   voxel_encoder_width: 16
   voxel_feature_dim: 32
@@ -55,6 +57,7 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   diffusion_prediction: sample  # paper/3DDA: epsilon; at 1500 steps epsilon did not learn (see README)
   pc_position: pointer     # a choice among scene points + offset; regressing across the workspace missed long moves by 8 cm (docs/experiments.md)
   pointer_radius: 0.06     # anchor among the tokens near the top-scoring one, not between two cubes (docs/experiments.md)
+  pc_token_pool: 2         # 16 x 16 scene tokens from the 32 x 32 map, the pointer among all 1024: +9 offline points over 128 x 128 (docs/experiments.md)
   voxel_adapter_width: 8   # HyperTASR 3D UNet 8-16-32-64; at 16 the distill ablation ran x1.36 its baseline (make bench)
   hypernet_steps: 8
   hypernet_rank: 8

@@ -9,6 +9,7 @@ progress_encoder:
   train: {steps: 20000, batch_size: 64}
 backbone:
   width: 64
+  crop: 0               # the whole image
   train: {steps: 20000, batch_size: 64}
 model:
   voxel_size: 100
@@ -21,6 +22,7 @@ model:
   pc_heads: 4
   diffusion_prediction: epsilon   # 3DDA predicts the noise
   pc_position: absolute           # 3DDA denoises the normalised world position
+  pc_token_pool: 1                # one token per feature pixel (no pointer to refine)
 train:
   steps: 200000
   batch_size: 1

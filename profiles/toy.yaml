@@ -14,9 +14,11 @@ progress_encoder:
 backbone:
   width: 8
   stride: 4             # 64 px / 4 = 16: the 2D adapter needs >= 9 per side
+  crop: 32
   blocks: 1
   train: {steps: 10, batch_size: 4, warmup: 2, checkpoint_every: 5, log_every: 5}
 model:
+  voxel_image_size: 32  # the voxel policy reads every second pixel, as the default profile's
   voxel_size: 12
   voxel_encoder_width: 4
   voxel_feature_dim: 8

@@ -20,6 +20,7 @@ from hypertasr.eval.interface import EvalEnv
 from hypertasr.eval.oracle import load_demo_keyposes
 from hypertasr.eval.policy_adapter import TrainedPolicyFactory, load_trained_policy
 from hypertasr.eval.runner import EpisodeSpec
+from hypertasr.models.variants import get_variant
 
 
 def checked_params(parser: argparse.ArgumentParser, runs: Sequence[str]) -> Params:
@@ -31,12 +32,23 @@ def checked_params(parser: argparse.ArgumentParser, runs: Sequence[str]) -> Para
     return params
 
 
+def runs_paradigm(parser: argparse.ArgumentParser, params: Params, runs: Sequence[str]) -> str:
+    """The one paradigm of ``runs`` (each paradigm reads its own image size, so one dataset serves
+    the runs of one paradigm only)."""
+    paradigms = sorted({get_variant(params.train_runs.runs[r].variant).paradigm for r in runs})
+    if len(paradigms) > 1:
+        parser.error(f"the runs mix paradigms {paradigms}; probe one paradigm at a time")
+    return paradigms[0]
+
+
 def validation_setup(parser: argparse.ArgumentParser, runs: Sequence[str]) -> tuple[Params, nn.Module, KeyposeDataset]:
-    """:func:`checked_params`, the frozen 2D backbone, and the validation samples with their psi."""
+    """:func:`checked_params`, the frozen 2D backbone, and the validation samples with their psi,
+    read at the image size of the runs' paradigm."""
     params = checked_params(parser, runs)
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders("data/encoders")
-    return params, backbone, build_dataset(params, progress, "data/val/keyposes", "data/language")
+    return params, backbone, build_dataset(params, progress, "data/val/keyposes", "data/language",
+                                           paradigm=runs_paradigm(parser, params, runs))
 
 
 def trained_policy(params: Params, run: str, backbone: nn.Module, runs_root: str = "runs/train") -> nn.Module:

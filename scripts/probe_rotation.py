@@ -31,7 +31,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from probe_common import checked_params, demo_episodes, policy_factory, trained_policy
+from probe_common import (
+    checked_params,
+    demo_episodes,
+    policy_factory,
+    runs_paradigm,
+    trained_policy,
+)
 
 from hypertasr.config.params import Params
 from hypertasr.data.dataset import KeyposeDataset, build_dataset
@@ -138,7 +144,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     hit_deg = args.hit_deg if args.hit_deg is not None else params.offline.hit_deg
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders("data/encoders")
-    datasets = {s: build_dataset(params, progress, root, "data/language") for s, root in SPLITS.items()}
+    paradigm = runs_paradigm(parser, params, args.runs)
+    datasets = {s: build_dataset(params, progress, root, "data/language", paradigm=paradigm) for s, root in SPLITS.items()}
     for run in args.runs:
         policy = trained_policy(params, run, backbone, args.runs_root)
         for split, ds in datasets.items():

@@ -80,6 +80,12 @@ def test_overlay_replaces_the_run_list():
         ({"val__seed_start": 10_500_000}, "val.seed_start"),
         ({"val__per_task": 50}, "demos.max_attempts"),
         ({"offline__hit_deg": 0}, "offline.hit_deg"),
+        ({"model__voxel_image_size": 96}, "model.voxel_image_size"),
+        ({"model__voxel_image_size": 12}, "model.voxel_image_size"),
+        ({"model__pc_token_pool": 3}, "model.pc_token_pool"),
+        ({"model__pc_token_pool": 0}, "model.pc_token_pool"),
+        ({"backbone__crop": 12}, "backbone.crop"),
+        ({"backbone__crop": 512}, "backbone.crop"),
     ],
 )
 def test_bad_params_name_the_key(tmp_path, override, key):
@@ -139,6 +145,17 @@ def test_variant_override_applies():
     raw = resolve_profile("default", ROOT)
     assert params.train_config("3dda").steps == raw["variants"]["3dda"]["steps"] != params.train.steps
     assert params.model_config().image_size == params.keyposes.image_size
+
+
+@pytest.mark.parametrize("profile, voxel, pointcloud", [("default", 128, 256), ("toy", 32, 64), ("paper", 128, 128)])
+def test_each_paradigm_reads_its_image_size(profile, voxel, pointcloud):
+    """The voxel policy reads the renders at model.voxel_image_size, the point-cloud policy as rendered."""
+    from hypertasr.config import Params, from_dict
+
+    params = from_dict(Params, resolve_profile(profile, ROOT))
+    assert params.keyposes.image_size == pointcloud
+    assert params.model_config("voxel").image_size == params.image_size("voxel") == voxel
+    assert params.model_config("pointcloud").image_size == params.image_size("pointcloud") == pointcloud
 
 
 def test_stage_rejects_task_not_in_params(tmp_path):

@@ -7,6 +7,7 @@ from hypertasr.encoders.backbone import (
     BackboneConfig,
     MaskedAutoencoder,
     PatchMask,
+    RandomCrop,
     ResNetBackbone,
     load_backbone,
     load_torchvision_resnet,
@@ -58,6 +59,20 @@ def test_patch_mask_ratio_and_determinism():
     assert m1.shape == (3, 1, 32, 40) and torch.equal(m1, m2) and not torch.equal(m1, m3)
     cells = m1[:, 0, ::8, ::8]  # 4 x 5 cells, 5 hidden per image
     assert cells.sum((1, 2)).tolist() == [5.0, 5.0, 5.0]
+
+
+def test_random_crop_takes_one_window_per_image_then_masks_it():
+    rgb = torch.arange(2 * 3 * 16 * 24, dtype=torch.float32).view(2, 3, 16, 24)
+    aug = RandomCrop(8, then=PatchMask(ratio=0.5, patch=4))
+    out = aug({"rgb": rgb}, torch.Generator().manual_seed(3))
+    again = aug({"rgb": rgb}, torch.Generator().manual_seed(3))
+    assert out["rgb"].shape == (2, 3, 8, 8) and out["mask"].shape == (2, 1, 8, 8)
+    assert torch.equal(out["rgb"], again["rgb"]) and torch.equal(out["mask"], again["mask"])
+    for i in range(2):  # a contiguous window of image i: its top-left value fixes the rest
+        y, x = divmod(int(out["rgb"][i, 0, 0, 0].item()) - i * 3 * 16 * 24, 24)
+        assert torch.equal(out["rgb"][i], rgb[i, :, y:y + 8, x:x + 8])
+    with pytest.raises(ValueError, match="exceeds"):
+        RandomCrop(32)({"rgb": rgb}, torch.Generator())
 
 
 def test_masked_loss_ignores_visible_pixels():

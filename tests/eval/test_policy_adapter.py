@@ -76,6 +76,23 @@ def test_batch_equals_the_datasets(data):
     assert isinstance(kp, Keypose) and kp.open and not kp.ignore_collision
 
 
+def test_batch_at_a_smaller_image_size_equals_the_datasets(data):
+    """A policy that reads every second pixel (the voxel paradigm's model.voxel_image_size) gets the
+    observation exactly as its training dataset read that sample: every field, and the intrinsics."""
+    keys, lang = data
+    vae = F.tiny_vae()
+    ds = KeyposeDataset(keys, list(F.TASKS), lang, progress_encoder=vae, scene_bounds=F.BOUNDS, image_size=4)
+    task = list(F.TASKS)[0]
+    model = Recording()
+    ad = PolicyAdapter(model, EmbeddingTable(lang), vae, F.BOUNDS, task_index=0, image_size=4)
+    ad.reset(0)
+    ad.act(observation(keys / task, 0), F.TASKS[task][0][0])
+    ref = ds.get_batch([ds.task_range(task).start])
+    assert model.batch["rgb"].shape[-2:] == (4, 4)
+    for k, v in model.batch.items():
+        assert v.dtype == ref[k].dtype and torch.equal(v, ref[k]), k
+
+
 def test_reset_makes_sampling_deterministic(data):
     keys, lang = data
     task = list(F.TASKS)[0]

@@ -23,7 +23,9 @@ def test_the_oracle_writes_the_same_files_on_ray(ray_cluster, stage_pins, tmp_pa
     generate_demos(TASK, DemoParams(per_task=1, max_attempts=10), tmp_path / "demos" / TASK)
     extract_keyposes(TASK, tmp_path / "demos" / TASK, KeyposeParams(image_size=64), tmp_path / "keyposes" / TASK)
     params = load_params(ROOT / "params.yaml")
-    params = dataclasses.replace(params, keyposes=dataclasses.replace(params.keyposes, image_size=64))
+    params = dataclasses.replace(params, keyposes=dataclasses.replace(params.keyposes, image_size=64),
+                                 model=dataclasses.replace(params.model, voxel_image_size=0),
+                                 backbone=dataclasses.replace(params.backbone, crop=0))
     files = {}
     for backend, workers in (("local", 1), ("ray", 1)):
         out = tmp_path / backend

@@ -328,3 +328,73 @@ def test_voxel_policy_rejects_a_negative_decode_radius():
 
     with pytest.raises(ValueError, match="decode_radius"):
         VoxelPolicy(ModelConfig(), torch.nn.Identity(), decode_radius=-1)
+
+
+def _coarse_to_fine_policy(tiny_cfg, tiny_backbone, position="pointer"):
+    import dataclasses
+
+    cfg = dataclasses.replace(tiny_cfg, pc_position=position, diffusion_prediction="sample", pc_token_pool=2)
+    torch.manual_seed(0)
+    return build_policy(get_variant("3dda"), cfg, backbone=tiny_backbone)
+
+
+def test_coarse_to_fine_attends_over_pooled_tokens_and_points_among_the_fine_ones(tiny_cfg, tiny_backbone,
+                                                                                   tiny_batch):
+    """pc_token_pool 2: the scene layers see a quarter of the feature pixels (and the gripper), the
+    pointer chooses among every feature pixel, each at its own lifted point, and training reaches
+    the fine candidates' features."""
+    from hypertasr.models.pointcloud_policy import lift_points
+
+    policy = _coarse_to_fine_policy(tiny_cfg, tiny_backbone)
+    c = policy._context(tiny_batch)
+    h = tiny_cfg.image_size // tiny_backbone.stride
+    assert c["ctx"].shape[1] == (h // 2) ** 2 + 1 and c["cand"].shape[1] == h * h + 1
+    xyz, _ = lift_points(tiny_batch["points"], tiny_batch["valid"], (h, h))
+    assert torch.equal(c["cand_pos"][:, :-1], xyz) and torch.equal(c["cand_pos"][:, -1], c["pos"][:, -1])
+    out, logits = policy._denoise(torch.zeros(2, 9), torch.full((2,), 99), c)
+    assert logits.shape == c["cand_mask"].shape and out.shape == (2, 9)
+    losses = policy.compute_loss(tiny_batch)
+    assert torch.isfinite(losses["total"])
+    losses["total"].backward()
+    assert policy.point_key.weight.grad.abs().sum() > 0
+    assert all(p.grad is not None for p in policy.refine_block.parameters())
+    pred = policy.predict(tiny_batch)
+    lo, hi = torch.tensor(tiny_cfg.scene_bounds[:3]), torch.tensor(tiny_cfg.scene_bounds[3:])
+    assert ((pred["position"] >= lo) & (pred["position"] <= hi)).all()
+
+
+def test_coarse_to_fine_reads_the_rotation_at_the_anchor(tiny_cfg, tiny_backbone, tiny_batch):
+    """With pooling the rotation comes from the refine query at the anchor: changing the features of
+    the fine candidates alone (the coarse scene unchanged) changes the predicted rotation."""
+    policy = _coarse_to_fine_policy(tiny_cfg, tiny_backbone)
+    c = policy._context(tiny_batch)
+    x, t = torch.zeros(2, 9), torch.full((2,), 50)
+    out, _ = policy._denoise(x, t, c)
+    moved = {**c, "cand": c["cand"] + torch.randn_like(c["cand"])}
+    out2, _ = policy._denoise(x, t, moved)
+    assert not torch.allclose(out[:, 3:], out2[:, 3:])
+
+
+def test_coarse_to_fine_leaves_the_pointer_weights_unchanged(tiny_cfg, tiny_backbone):
+    """Pooling adds no parameter: the same initial weights as the plain pointer."""
+    pointer = _pointer_policy(tiny_cfg, tiny_backbone, "pointer").state_dict()
+    pooled = _coarse_to_fine_policy(tiny_cfg, tiny_backbone).state_dict()
+    assert set(pooled) == set(pointer) and all(torch.equal(pointer[k], pooled[k]) for k in pointer)
+
+
+def test_coarse_to_fine_with_ghost_points_keeps_the_fine_candidates(tiny_cfg, tiny_backbone, tiny_batch):
+    from hypertasr.models.ghost import GHOST_PER_AXIS
+
+    policy = _coarse_to_fine_policy(tiny_cfg, tiny_backbone, "ghost")
+    c = policy._context(tiny_batch)
+    h = tiny_cfg.image_size // tiny_backbone.stride
+    assert c["cand"].shape[1] == h * h + 1 + GHOST_PER_AXIS ** 3
+
+
+def test_coarse_to_fine_needs_a_pointer(tiny_cfg):
+    import dataclasses
+
+    from hypertasr.config import ParamsError
+
+    with pytest.raises(ParamsError, match="model.pc_token_pool"):
+        dataclasses.replace(tiny_cfg, pc_position="relative", pc_token_pool=2).validate("model")

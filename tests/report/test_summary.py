@@ -71,6 +71,37 @@ def test_the_rollout_run_carries_its_frames(tmp_path):
     assert frames.read_bytes() == (ev / "rollouts" / "pick_cube_success" / "frames.npy").read_bytes()
 
 
+def test_large_rollout_frames_are_kept_at_the_strips_resolution(tmp_path):
+    """Frames larger than ROLLOUT_SIDE are read at the smallest stride that fits (the middle pixel of
+    each block); the rest of the summary stays byte for byte."""
+    import hypertasr.report.summary as S
+
+    train, ev, offline, timing = _run_outputs(tmp_path)
+    big = np.random.default_rng(0).integers(0, 255, (2, 3 * S.ROLLOUT_SIDE, 2 * S.ROLLOUT_SIDE, 3), dtype=np.uint8)
+    np.save(ev / "rollouts" / "pick_cube_success" / "frames.npy", big)
+    out = tmp_path / "summary"
+    summarise_run(train, ev, offline, out, rollouts=True)
+    kept = np.load(out / "eval" / "rollouts" / "pick_cube_success" / "frames.npy")
+    assert kept.shape == (2, S.ROLLOUT_SIDE, 2 * S.ROLLOUT_SIDE // 3, 3)
+    assert np.array_equal(kept, big[:, 1::3, 1::3])
+    assert (out / "eval" / "episodes.csv").read_bytes() == (ev / "episodes.csv").read_bytes()
+
+
+def test_only_the_rollout_variants_lowest_seed_carries_frames(tmp_path, monkeypatch):
+    import types
+
+    import hypertasr.pipeline.summary as P
+
+    seen = {}
+    monkeypatch.setattr(P, "summarise_run", lambda *a, rollouts, **k: seen.setdefault("r", []).append(rollouts) or [])
+    monkeypatch.setattr(P, "copy_timing", lambda src, dst: Path(dst))
+    params = types.SimpleNamespace(report=types.SimpleNamespace(rollout_variant="3dda"),
+                                   train_runs=types.SimpleNamespace(seeds=lambda v: (1, 2) if v == "3dda" else (0,)))
+    for variant, seed in (("3dda", 1), ("3dda", 2), ("gnfactor", 0)):
+        P.run_summary(params, variant, seed, tmp_path / "s", tmp_path / "t.json")
+    assert seen["r"] == [True, False, False]
+
+
 def test_a_missing_input_fails_and_keeps_the_previous_summary(tmp_path):
     train, ev, offline, timing = _run_outputs(tmp_path)
     out = tmp_path / "summary"

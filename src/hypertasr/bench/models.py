@@ -184,15 +184,15 @@ def real_data_missing(params, keyposes_root: Path | None = None, language_dir: P
     return None
 
 
-def batch_source(params, mcfg, batch_size: int, seed: int,
-                 backbone: torch.nn.Module | None = None) -> tuple[str, Callable[[int], dict]]:
+def batch_source(params, mcfg, batch_size: int, seed: int, backbone: torch.nn.Module | None = None,
+                 paradigm: str | None = None) -> tuple[str, Callable[[int], dict]]:
     """(description, ``batch(step)``): what the loop feeds ``update_step`` at ``step``, i.e. the
     collated samples of ``BatchOrder`` (or the synthetic batch) after the scene augmentation; given
     the frozen ``backbone``, with its features precomputed, as the train stage does."""
     why = real_data_missing(params)
     if why is None:
         progress = load_progress_encoder(ENCODERS_ROOT / "progress_encoder" / "model")
-        ds = build_dataset(params, progress, KEYPOSES_ROOT, LANGUAGE_DIR, backbone=backbone)
+        ds = build_dataset(params, progress, KEYPOSES_ROOT, LANGUAGE_DIR, backbone=backbone, paradigm=paradigm)
         order = BatchOrder(len(ds), batch_size, seed)
         desc = f"keyposes ({len(ds)} samples of {len(params.tasks)} tasks, KeyposeDataset)"
 
@@ -236,11 +236,12 @@ def _worker(conn, variant: str, params_path: str, overrides: list[str], threads:
         rss_import = _maxrss_mib()
         params = load_bench_params(params_path, overrides)
         cfg = params.train_config(variant)
-        mcfg = params.model_config()
+        spec = get_variant(variant)
+        mcfg = params.model_config(spec.paradigm)
         with seeded(params.seed, "bench-backbone"):
             backbone = ResNetBackbone(params.backbone).freeze()  # what load_encoder hands the train stage
-        spec = get_variant(variant)
-        source, batch = batch_source(params, mcfg, cfg.batch_size, seed, backbone if spec.uses_backbone else None)
+        source, batch = batch_source(params, mcfg, cfg.batch_size, seed, backbone if spec.uses_backbone else None,
+                                     spec.paradigm)
         torch.manual_seed(seed)
         policy = build_policy(spec, mcfg, backbone=backbone)
         optimizer = build_optimizer([p for p in policy.parameters() if p.requires_grad], cfg)
@@ -394,10 +395,11 @@ def run_bench(repeats: int = 5, threads: int | None = None, params_path: str | P
             row.ratio = statistics.median(a / b for a, b in zip(row.totals, base.totals, strict=True))
             row.cpu_ratio = statistics.median(a / b for a, b in zip(row.cpus, base.cpus, strict=True))
     first = next((w.info for w in workers if w.info), {})
-    mcfg = params.model_config()
+    mcfg = params.model_config("voxel")
+    sizes = sorted({params.image_size(p) for p in ("voxel", "pointcloud")})
     return {"rows": rows, "errors": errors, "params": params, "threads": threads, "repeats": repeats,
             "warmup": warmup, "runs": {v: len(params.train_runs.seeds(v)) for v in params.train_runs.variants}, "source": first.get("source", "?"),
-            "batch_size": params.train.batch_size, "image_size": mcfg.image_size, "voxel_size": mcfg.voxel_size,
+            "batch_size": params.train.batch_size, "image_size": "/".join(map(str, sizes)), "voxel_size": mcfg.voxel_size,
             "overrides": list(overrides), "load": (load0, load1), "wall": time.perf_counter() - t0,
             "torch_threads": first.get("threads")}
 

@@ -58,6 +58,10 @@ class BackboneConfig:
     """Fraction of patches hidden during pretraining."""
     mask_patch: int = 8
     """Side of a hidden square patch, in pixels."""
+    crop: int = 0
+    """Pretraining sees a random ``crop`` x ``crop`` window of each image (0: the whole image), at
+    the cost of pretraining at that size; the frozen backbone then runs on whole images, as a
+    convolutional network can."""
     train: TrainConfig = field(default_factory=_default_backbone_train)
     """Optimiser settings for the pretraining run."""
 
@@ -71,6 +75,9 @@ class BackboneConfig:
         _check(0 < self.mask_ratio < 1, "mask_ratio", f"must be in (0, 1), got {self.mask_ratio}")
         _check(isinstance(self.mask_patch, int) and 1 <= self.mask_patch <= 128, "mask_patch",
                f"must be an integer in [1, 128], got {self.mask_patch!r}")
+        _check(isinstance(self.crop, int) and self.crop >= 0, "crop", f"must be an integer >= 0, got {self.crop!r}")
+        _check(self.crop % self.mask_patch == 0 and self.crop % self.stride == 0, "crop",
+               f"must be a multiple of mask_patch ({self.mask_patch}) and stride ({self.stride}), got {self.crop}")
 
 
 NORMALISATION = {

@@ -16,7 +16,7 @@ PREDICTIONS = ("epsilon", "sample")
 POSITIONS = ("relative", "absolute", "pointer", "ghost")
 POINTERS = ("pointer", "ghost")
 """The pc_position choices that choose among candidate points (a pointer) plus an offset."""
-ZERO_MEANS_OFF = ("pointer_radius",)
+ZERO_MEANS_OFF = ("pointer_radius", "voxel_image_size")
 """Numeric fields besides the loss weights where 0 is allowed: it turns the option off."""
 
 
@@ -26,7 +26,12 @@ class ModelConfig:
     scene_bounds: tuple[float, ...] = (-0.7, -0.5, 0.0, 0.3, 0.5, 1.0)
     """Workspace (x_min, y_min, z_min, x_max, y_max, z_max), metres, world frame."""
     image_size: int = 128
-    """Square camera resolution the model is built for (GNFactor: 128)."""
+    """Square image resolution the model is built for and reads (``Params.model_config`` sets it:
+    ``keyposes.image_size``, or ``voxel_image_size`` for the voxel paradigm)."""
+    voxel_image_size: int = 0
+    """The voxel paradigm reads the rendered images at this size (GNFactor: 128), every field at
+    the same stride (``data.dataset.resize_plan``); 0 reads them as rendered.  It must divide
+    ``keyposes.image_size``."""
     lang_dim: int = 384
     """Width of the frozen MiniLM embeddings (tau and language tokens)."""
     psi_dim: int = 64
@@ -100,6 +105,12 @@ class ModelConfig:
     position; > 0 restricts that softmax to the tokens within this many metres of the top-scoring
     token, in training and prediction alike.  A pointer split between two cubes then anchors on
     one of them, not between them."""
+    pc_token_pool: int = 1
+    """Point-cloud paradigm, coarse to fine: k > 1 average-pools the backbone feature map (and the
+    lifted points) by k before the scene layers, so that their self-attention and the denoiser see
+    (h / k) x (w / k) tokens.  The pointer then chooses among the full-resolution tokens, each its
+    projected backbone feature plus its coarse token's output, and the refine query (which reads
+    the offset and the rotation) sits at the anchor among them.  Needs a pointer pc_position."""
     rotation_schedule: str = "cosine"
     """Noise schedule of the 6D rotation (3DDA: squaredcos_cap_v2, i.e. cosine)."""
     diffusion_prediction: str = "epsilon"
@@ -177,6 +188,10 @@ class ModelConfig:
         check(self.rotation_schedule in SCHEDULES, "rotation_schedule", f"must be one of {SCHEDULES}")
         check(self.pc_position in POSITIONS, "pc_position", f"must be one of {POSITIONS}")
         check(self.pointer_radius <= 1.0, "pointer_radius", "must be in [0, 1] metres")
+        check(self.pc_token_pool == 1 or self.pc_position in POINTERS, "pc_token_pool",
+              f"> 1 needs a pointer pc_position {POINTERS}")
+        check(self.voxel_image_size == 0 or self.voxel_image_size % 8 == 0, "voxel_image_size",
+              "must be 0 or a multiple of 8")
         check(self.diffusion_prediction in PREDICTIONS, "diffusion_prediction",
               f"must be one of {PREDICTIONS}")
         check(self.pc_position not in POINTERS or self.diffusion_prediction == "sample", "pc_position",

@@ -95,7 +95,17 @@ class Params:
         b = self.scene_bounds
         _check(len(b) == 6 and all(b[i] < b[i + 3] for i in range(3)), "scene_bounds",
                f"must be [x_min, y_min, z_min, x_max, y_max, z_max] with min < max, got {list(b)}")
-        self.model_config().validate("model")
+        for paradigm in ("voxel", "pointcloud"):
+            self.model_config(paradigm).validate("model")
+        size = self.keyposes.image_size
+        _check(size % max(self.model.voxel_image_size, 1) == 0, "model.voxel_image_size",
+               f"must divide keyposes.image_size ({size}), got {self.model.voxel_image_size}")
+        _check(self.backbone.crop <= size, "backbone.crop",
+               f"must be at most keyposes.image_size ({size}), got {self.backbone.crop}")
+        fine = size // self.backbone.stride
+        _check(fine % self.model.pc_token_pool == 0, "model.pc_token_pool",
+               f"must divide the point-cloud feature map's side (keyposes.image_size / backbone.stride = {fine}), "
+               f"got {self.model.pc_token_pool}")
         if self.train_runs.variants:
             for name in self.train_runs.variants:
                 _check(name in self.variants, f"variants.{name}", "missing: every trained variant needs "
@@ -119,10 +129,18 @@ class Params:
             return dataclasses.replace(self.demos, per_task=self.val.per_task, seed_start=self.val.seed_start)
         raise ValueError(f"unknown demo split {split!r}; known: train, val")
 
-    def model_config(self) -> ModelConfig:
-        """`model` with scene_bounds, image size and psi width taken from their own params."""
+    def image_size(self, paradigm: str | None = None) -> int:
+        """The image size a policy of ``paradigm`` reads: ``model.voxel_image_size`` for the voxel
+        paradigm when set, else the rendered ``keyposes.image_size``."""
+        if paradigm == "voxel" and self.model.voxel_image_size:
+            return self.model.voxel_image_size
+        return self.keyposes.image_size
+
+    def model_config(self, paradigm: str | None = None) -> ModelConfig:
+        """`model` with scene_bounds, psi width and the image size of ``paradigm``
+        (:meth:`image_size`) taken from their own params."""
         return dataclasses.replace(self.model, scene_bounds=tuple(self.scene_bounds),
-                                   image_size=self.keyposes.image_size,
+                                   image_size=self.image_size(paradigm),
                                    psi_dim=self.progress_encoder.latent_dim)
 
 

@@ -41,6 +41,8 @@ __all__ = [
     "REQUIRED_FIELDS",
     "KeyposeDataset",
     "image_batch",
+    "read_at",
+    "resize_plan",
 ]
 
 REQUIRED_FIELDS = (
@@ -122,7 +124,7 @@ class KeyposeDataset:
         self.counts = counts
         self._offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self._stored_hw = stored_hw
-        self._stride, self._pick = self._resize_plan(stored_hw, image_size)
+        self._stride, self._pick = resize_plan(stored_hw, image_size)
         self.image_hw = (stored_hw[0] // self._stride[0], stored_hw[1] // self._stride[1])
 
         cat = {k: np.concatenate(v) for k, v in small.items()}
@@ -162,19 +164,6 @@ class KeyposeDataset:
                                f"over every task's instructions")
             rows[episodes == ep] = self.table.rows[text]
         return rows
-
-    @staticmethod
-    def _resize_plan(hw: tuple[int, int], image_size: int | None) -> tuple[tuple[int, int], tuple[int, int]]:
-        if image_size is None:
-            return (1, 1), (0, 0)
-        if not isinstance(image_size, int) or image_size <= 0:
-            raise ValueError(f"image_size must be a positive integer or None, got {image_size!r}")
-        if hw[0] % image_size or hw[1] % image_size:
-            raise ValueError(f"image_size {image_size} must divide the stored resolution {hw[0]}x{hw[1]} "
-                             f"(only integer downsampling keeps points, depth and intrinsics exact)")
-        stride = (hw[0] // image_size, hw[1] // image_size)
-        # The middle pixel of each k x k block (the upper-middle for even k).
-        return stride, (stride[0] // 2, stride[1] // 2)
 
     # ------------------------------------------------------------------ dataset protocol
     def __len__(self) -> int:
@@ -400,6 +389,34 @@ def _load_task(folder: Path, task: str) -> tuple[dict[str, np.ndarray], dict]:
     return arrays, meta
 
 
+def resize_plan(hw: tuple[int, int], image_size: int | None) -> tuple[tuple[int, int], tuple[int, int]]:
+    """(stride, pick): images of ``hw`` read at ``image_size`` keep pixels ``pick + stride * i``, the
+    middle pixel of each stride x stride block (the upper-middle for an even stride).  ``None``
+    keeps every pixel.  The training dataset and the eval policy read images through this one plan."""
+    if image_size is None:
+        return (1, 1), (0, 0)
+    if not isinstance(image_size, int) or image_size <= 0:
+        raise ValueError(f"image_size must be a positive integer or None, got {image_size!r}")
+    if hw[0] % image_size or hw[1] % image_size:
+        raise ValueError(f"image_size {image_size} must divide the stored resolution {hw[0]}x{hw[1]} "
+                         f"(only integer downsampling keeps points, depth and intrinsics exact)")
+    stride = (hw[0] // image_size, hw[1] // image_size)
+    return stride, (stride[0] // 2, stride[1] // 2)
+
+
+def read_at(image_size: int | None, rgb: np.ndarray, depth: np.ndarray, points: np.ndarray,
+            intrinsics: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One observation's rgb (H, W, 3), depth (H, W), points (H, W, 3) and K (3, 3) read at
+    ``image_size`` by :func:`resize_plan`, as :class:`KeyposeDataset` reads its samples."""
+    stride, (ph, pw) = resize_plan(tuple(rgb.shape[:2]), image_size)
+    if stride == (1, 1):
+        return rgb, depth, points, intrinsics
+    sh, sw = stride
+    k = _rescale_intrinsics(torch.from_numpy(np.asarray(intrinsics, dtype=np.float32)[None].copy()), stride, (ph, pw))
+    return (np.ascontiguousarray(rgb[ph::sh, pw::sw]), np.ascontiguousarray(depth[ph::sh, pw::sw]),
+            np.ascontiguousarray(points[ph::sh, pw::sw]), k[0].numpy())
+
+
 def _rescale_intrinsics(k: Tensor, stride: tuple[int, int], pick: tuple[int, int]) -> Tensor:
     """K for images read at pixels ``pick + stride * i`` (pixel centres at +0.5, as SAPIEN's K).
 
@@ -416,11 +433,13 @@ def _rescale_intrinsics(k: Tensor, stride: tuple[int, int], pick: tuple[int, int
 
 # --------------------------------------------------------------------------- augmentation
 def build_dataset(params: Params, progress_encoder: nn.Module | None, keyposes_root: str | Path = "data/keyposes",
-                  language_dir: str | Path = "data/language", backbone: nn.Module | None = None) -> KeyposeDataset:
-    """The training dataset of ``params``: every task's keypose samples with psi precomputed by the
-    frozen ``progress_encoder``, and, given the frozen 2D ``backbone``, its features too."""
+                  language_dir: str | Path = "data/language", backbone: nn.Module | None = None,
+                  paradigm: str | None = None) -> KeyposeDataset:
+    """The training dataset of ``params``: every task's keypose samples, read at the image size of
+    ``paradigm`` (``Params.image_size``), with psi precomputed by the frozen ``progress_encoder``,
+    and, given the frozen 2D ``backbone``, its features too."""
     ds = KeyposeDataset(keyposes_root, params.tasks, language_dir, progress_encoder=progress_encoder,
-                        scene_bounds=params.scene_bounds)
+                        scene_bounds=params.scene_bounds, image_size=params.image_size(paradigm))
     ds.precompute_psi()
     if backbone is not None:
         ds.precompute_features(backbone)

@@ -28,6 +28,7 @@ file to the same interface (layer1 for stride 4, layer2 for stride 8).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
@@ -105,6 +106,27 @@ class MaskedAutoencoder(nn.Module):
         err = (pred - rgb).square() * mask
         masked = err.sum() / (3 * mask.sum()).clamp(min=1)
         return {"total": masked, "masked_mse": masked}
+
+
+class RandomCrop:
+    """Augmentation: a random ``size`` x ``size`` window of each image of ``batch["rgb"]``, then
+    ``then`` (for example :class:`PatchMask`) on the windows."""
+
+    def __init__(self, size: int, then: Callable[[dict[str, Tensor], torch.Generator], dict[str, Tensor]] | None
+                 = None) -> None:
+        if size <= 0:
+            raise ValueError(f"crop size must be positive, got {size}")
+        self.size, self.then = size, then
+
+    def __call__(self, batch: dict[str, Tensor], generator: torch.Generator) -> dict[str, Tensor]:
+        rgb, s = batch["rgb"], self.size
+        b, _, h, w = rgb.shape
+        if s > h or s > w:
+            raise ValueError(f"crop size {s} exceeds the images' {h}x{w}")
+        ys = torch.randint(0, h - s + 1, (b,), generator=generator).tolist()
+        xs = torch.randint(0, w - s + 1, (b,), generator=generator).tolist()
+        out = {**batch, "rgb": torch.stack([rgb[i, :, y:y + s, x:x + s] for i, (y, x) in enumerate(zip(ys, xs, strict=True))])}
+        return out if self.then is None else self.then(out, generator)
 
 
 class PatchMask:

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor, nn
 
 from hypertasr.config.params import Params
-from hypertasr.data.dataset import image_batch
+from hypertasr.data.dataset import image_batch, read_at
 from hypertasr.devices import module_device, resolve_device, to_device
 from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.encoders.language import EmbeddingTable
@@ -47,10 +47,12 @@ class PolicyAdapter:
         progress_encoder: the frozen psi encoder, ``encode(rgb (B, 3, H, W)) -> (B, P)``.
         scene_bounds: workspace box of the training batches (invalid-pixel masking).
         task_index: the task's position in the training ``tasks`` list.
+        image_size: the size the model reads the rendered images at (``Params.image_size``):
+            every field at the training dataset's stride (``dataset.read_at``); ``None`` as rendered.
     """
 
     def __init__(self, model: nn.Module, table: EmbeddingTable, progress_encoder: nn.Module | None,
-                 scene_bounds: Sequence[float], task_index: int) -> None:
+                 scene_bounds: Sequence[float], task_index: int, image_size: int | None = None) -> None:
         self.model = model.eval()
         self.device = module_device(model)
         """Where the model is (``load_trained_policy``): inputs go there, outputs come back to the cpu."""
@@ -58,6 +60,7 @@ class PolicyAdapter:
         self.progress_encoder = progress_encoder
         self.scene_bounds = tuple(float(x) for x in scene_bounds)
         self.task_index = int(task_index)
+        self.image_size = image_size
         self.keyposes_done = 0
         """Keyposes asked for since ``reset``: the progress input (a sample's ``keypose_index``)."""
 
@@ -73,9 +76,10 @@ class PolicyAdapter:
                            f"stage over every task's instructions)")
         pose = torch.from_numpy(np.asarray(obs.gripper_pose, dtype=np.float32).reshape(1, 7).copy())
         pose[:, 3:] = quat_canonical(pose[:, 3:], normalize=False)
+        rgb, depth, points, k = read_at(self.image_size, obs.rgb, obs.depth, obs.points, obs.intrinsics)
         batch = {
-            **image_batch(obs.rgb[None], obs.depth[None], obs.points[None], self.scene_bounds),
-            "intrinsics": torch.from_numpy(np.asarray(obs.intrinsics, dtype=np.float32)[None].copy()),
+            **image_batch(rgb[None], depth[None], points[None], self.scene_bounds),
+            "intrinsics": torch.from_numpy(np.asarray(k, dtype=np.float32)[None].copy()),
             "extrinsics": torch.from_numpy(np.asarray(obs.extrinsics, dtype=np.float32)[None].copy()),
             "gripper_pose": pose,
             "gripper_open": torch.tensor([[float(obs.gripper_open)]], dtype=torch.float32),
@@ -106,7 +110,8 @@ def load_trained_policy(params: Params, variant: str, run_dir: str | Path, backb
     checked.  The one loader of evaluation, the offline metric and saliency.  A missing checkpoint
     is an InputError naming the file."""
     run_dir = check_run(run_dir)
-    model = build_policy(get_variant(variant), params.model_config(), backbone=backbone)
+    spec = get_variant(variant)
+    model = build_policy(spec, params.model_config(spec.paradigm), backbone=backbone)
     load_weights(model, run_dir)
     return model.to(device or torch.device("cpu")).eval()
 
@@ -135,7 +140,8 @@ class TrainedPolicyFactory:
             self._cache["table"] = EmbeddingTable(self.language_dir)
         if task not in self._cache:
             self._cache[task] = PolicyAdapter(self._cache["model"], self._cache["table"], self._cache["progress"],
-                                              self.params.scene_bounds, self.params.tasks.index(task))
+                                              self.params.scene_bounds, self.params.tasks.index(task),
+                                              self.params.image_size(get_variant(self.variant).paradigm))
         return self._cache[task]
 
     def __getstate__(self):

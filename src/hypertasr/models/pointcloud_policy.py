@@ -22,6 +22,11 @@
            and a cross-entropy pulls the weights towards the tokens nearest the target
            (Act3D's choice among points, as one soft step): positions are found where the
            scene is, not regressed across the workspace.
+        -> pc_token_pool k > 1, coarse to fine: the feature map and the lifted points are
+           average-pooled by k before the scene layers, so the self-attention and the denoiser
+           see k^2 times fewer tokens; the pointer chooses among the full-resolution tokens
+           (each its projected feature plus its coarse token's output), and the refine query,
+           which reads the offset and the rotation, attends to them from the anchor.
         -> pc_position "ghost": the pointer's candidates are the scene tokens and Act3D's ghost
            points, a fixed grid over the workspace whose features come from relative attention to
            the scene tokens (and the language): a target in the air, or one the view hides under
@@ -141,7 +146,9 @@ class PointCloudPolicy(Policy):
         return self.awareness(self.backbone.features(batch), batch)
 
     def _context(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        feat = self.representation(batch)
+        fine = self.representation(batch)
+        k = self.cfg.pc_token_pool
+        feat = fine if k == 1 else F.avg_pool2d(fine, k)
         b = feat.shape[0]
         xyz, ok = lift_points(batch["points"], batch["valid"], tuple(feat.shape[2:]))
         # a view with no valid pixel keeps all tokens rather than attending to nothing
@@ -160,20 +167,36 @@ class PointCloudPolicy(Policy):
             ctx = layer(ctx, pos, None, None, mask, lang, lang_mask)
         c = {"ctx": ctx, "pos": pos, "mask": mask, "lang": lang, "lang_mask": lang_mask,
              "prop": prop, "grip_pos": grip[:, None, :3], "cand": ctx, "cand_pos": pos, "cand_mask": mask}
+        if k > 1:
+            c.update(self._fine(fine, batch, c))
         if self.cfg.pc_position == "ghost":
             c.update(self._ghosts(c))
         return c
 
+    def _fine(self, fine: Tensor, batch: dict[str, Tensor], c: dict[str, Tensor]) -> dict[str, Tensor]:
+        """The pointer's candidates at full resolution (coarse to fine): each feature pixel, at its
+        lifted xyz, is its projected feature plus the scene layers' output of the coarse token
+        over it (nearest upsampling); the gripper token stays a candidate."""
+        k = self.cfg.pc_token_pool
+        b, _, h, w = fine.shape
+        xyz, ok = lift_points(batch["points"], batch["valid"], (h, w))
+        ok = ok | ~ok.any(-1, keepdim=True)
+        coarse = c["ctx"][:, :-1].transpose(1, 2).reshape(b, -1, h // k, w // k)
+        up = F.interpolate(coarse, scale_factor=k, mode="nearest").flatten(2).transpose(1, 2)
+        q = self.feat_proj(fine.flatten(2).transpose(1, 2)) + up
+        return {"cand": torch.cat([q, c["ctx"][:, -1:]], 1), "cand_pos": torch.cat([xyz, c["pos"][:, -1:]], 1),
+                "cand_mask": torch.cat([ok, c["mask"][:, -1:]], 1)}
+
     def _ghosts(self, c: dict[str, Tensor]) -> dict[str, Tensor]:
-        """The pointer's candidates with the ghost points: each is a learned query at its grid
-        position that attends to the scene tokens (relative positions) and the language."""
+        """The pointer's candidates with the ghost points after them: each is a learned query at its
+        grid position that attends to the scene tokens (relative positions) and the language."""
         b, d = c["ctx"].shape[0], self.cfg.pc_dim
         g_pos = self.ghost_pos.to(c["pos"].dtype)[None].expand(b, -1, -1)
         g = self.ghost_block(self.ghost_query.expand(b, g_pos.shape[1], d), g_pos, c["ctx"], c["pos"],
                              c["mask"], c["lang"], c["lang_mask"])
         ones = torch.ones(g.shape[:2], dtype=torch.bool, device=g.device)
-        return {"cand": torch.cat([c["ctx"], g], 1), "cand_pos": torch.cat([c["pos"], g_pos], 1),
-                "cand_mask": torch.cat([c["mask"], ones], 1)}
+        return {"cand": torch.cat([c["cand"], g], 1), "cand_pos": torch.cat([c["cand_pos"], g_pos], 1),
+                "cand_mask": torch.cat([c["cand_mask"], ones], 1)}
 
     def _denoise(self, x: Tensor, t: Tensor, c: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
         """Noisy action (B, 9) at timesteps (B,) -> the prediction (B, 9) (noise or clean action)
@@ -185,16 +208,21 @@ class PointCloudPolicy(Policy):
         for layer in self.denoise_layers:
             q = layer(q, q_pos, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
         q = q[:, 0]
-        pos, logits = self.pos_head(q), None
+        pos, logits, rot_q = self.pos_head(q), None, q
         if self.cfg.pc_position in POINTERS:
             logits = self._pointer_logits(q, c)
             anchor = (self._anchor_weights(logits, c)[..., None] * c["cand_pos"]).sum(1, keepdim=True)  # (B, 1, 3)
             # the offset is read by a query that sits at the chosen point: its attention sees the
             # scene relative to the anchor, as a coarse-to-fine step does
-            r = self.refine_block(q[:, None], anchor, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
+            if self.cfg.pc_token_pool > 1:  # coarse to fine: it reads the fine tokens, and the rotation
+                r = self.refine_block(q[:, None], anchor, c["cand"], c["cand_pos"], c["cand_mask"], c["lang"],
+                                      c["lang_mask"])
+                rot_q = r[:, 0]
+            else:
+                r = self.refine_block(q[:, None], anchor, c["ctx"], c["pos"], c["mask"], c["lang"], c["lang_mask"])
             lo, hi = bounds_tensor(self.cfg.scene_bounds, anchor)
             pos = self._action_pos(anchor[:, 0] + self.pos_head(r[:, 0]) * (hi - lo) / 2, c["grip_pos"][:, 0])
-        return torch.cat([pos, self.rot_head(q)], dim=-1), logits
+        return torch.cat([pos, self.rot_head(rot_q)], dim=-1), logits
 
     def _pointer_logits(self, q: Tensor, c: dict[str, Tensor]) -> Tensor:
         """Query (B, D) -> logits (B, N) over the candidates; masked ones get -inf."""

@@ -19,6 +19,7 @@ from hypertasr.eval.offline import SAMPLE_COLUMNS, predict_samples, score, summa
 from hypertasr.eval.policy_adapter import load_trained_policy
 from hypertasr.eval.records import write_csv
 from hypertasr.io.jsonfile import write_json
+from hypertasr.models.variants import get_variant
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +32,7 @@ def run_offline(params: Params, variant: str, seed: int, run_dir: str | Path, ou
     run_dir = check_run(run_dir)
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders(encoders_root)
-    dataset = build_dataset(params, progress, val_root, language_dir)
+    dataset = build_dataset(params, progress, val_root, language_dir, paradigm=get_variant(variant).paradigm)
     device = resolve_device(params.device)
     policy = load_trained_policy(params, variant, run_dir, backbone, device)
     log.info("offline %s-%d: %s", variant, seed, dataset.describe())

@@ -14,6 +14,7 @@ from hypertasr.encoders.frozen import load_frozen_encoders
 from hypertasr.eval.policy_adapter import load_trained_policy
 from hypertasr.eval.saliency import compute_saliency
 from hypertasr.io.jsonfile import write_json
+from hypertasr.models.variants import get_variant
 
 log = logging.getLogger(__name__)
 
@@ -26,7 +27,7 @@ def run_saliency(params: Params, variant: str, out_dir: str | Path, train_root: 
     cfg = params.report
     torch.set_num_threads(1)
     backbone, progress = load_frozen_encoders(encoders_root)
-    dataset = build_dataset(params, progress, keyposes_root, language_dir)
+    dataset = build_dataset(params, progress, keyposes_root, language_dir, paradigm=get_variant(variant).paradigm)
     run = Path(train_root) / f"{variant}-{cfg.saliency_seed}"
     torch.manual_seed(0)  # the weights are loaded; the seed only fixes the unused initialisation
     device = resolve_device(params.device)

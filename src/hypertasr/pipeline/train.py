@@ -36,13 +36,14 @@ CHECKPOINT_ROOT = Path("runs/checkpoints")
 does not delete them and a killed run resumes where it stopped."""
 
 
-def resume_key(policy: torch.nn.Module, params: Params, cfg: TrainConfig, data: dict) -> str:
+def resume_key(policy: torch.nn.Module, params: Params, cfg: TrainConfig, data: dict,
+               paradigm: str | None = None) -> str:
     """The key of a run's checkpoints: a checkpoint is only resumed by the very same run, with the
     same initial weights (architecture, seed, frozen encoders), model and training config, data,
     augmentation and code (a changed loss leaves the initial weights as they were, and must not
     pick up a finished run of the old code)."""
     return hashlib.sha256(json.dumps(dict(init=fingerprint(policy.state_dict()), train=to_dict(cfg),
-                                          model=to_dict(params.model_config()), code=source_digest(),
+                                          model=to_dict(params.model_config(paradigm)), code=source_digest(),
                                           data=data, augment=params.train_augment_shift,
                                           augment_yaw=params.train_augment_yaw_deg),
                                      sort_keys=True).encode()).hexdigest()[:16]
@@ -80,15 +81,15 @@ def _run_train(params, variant, seed, out_dir, timing_path, encoders_root, keypo
     backbone, progress = load_frozen_encoders(encoders_root)
     # The frozen 2D backbone's features are computed once per sample when the variant reads them.
     dataset = build_dataset(params, progress, keyposes_root, language_dir,
-                            backbone=backbone if spec.uses_backbone else None)
+                            backbone=backbone if spec.uses_backbone else None, paradigm=spec.paradigm)
     log.info("train %s seed %d: %s", variant, seed, dataset.describe())
     torch.manual_seed(seed)
-    policy = build_policy(spec, params.model_config(), backbone=backbone)
+    policy = build_policy(spec, params.model_config(spec.paradigm), backbone=backbone)
 
     if dist.is_main and out_dir.exists():
         shutil.rmtree(out_dir)
     barrier(dist)
-    ckpt_dir = checkpoint_root / f"{variant}-{seed}" / resume_key(policy, params, cfg, dataset.describe())
+    ckpt_dir = checkpoint_root / f"{variant}-{seed}" / resume_key(policy, params, cfg, dataset.describe(), spec.paradigm)
     shift, yaw = params.train_augment_shift, params.train_augment_yaw_deg
     result = train(policy.to(device), dataset, cfg, out_dir, seed, ckpt_dir=ckpt_dir,
                    augment=dataset.augmentation(shift, yaw) if shift or yaw else None,
@@ -103,5 +104,5 @@ def _run_train(params, variant, seed, out_dir, timing_path, encoders_root, keypo
     write_json(out_dir / "metrics.json", metrics)
     write_json(out_dir / "config.json", dict(variant=variant, seed=seed, profile=params.profile,
                                              device=describe(device), train=to_dict(cfg),
-                                             model=to_dict(params.model_config())))
+                                             model=to_dict(params.model_config(spec.paradigm))))
     return dict(result=result, metrics=metrics)

@@ -9,12 +9,12 @@ from hypertasr.models.variants import get_variant
 def hyperparameters(params: Params) -> dict[str, dict[str, str]]:
     """Paper Tables 6 (voxel) and 7 (pointcloud) from the params actually used, keyed like
     paper_numbers.yaml's rows.  Training settings come from each paradigm's first trained variant."""
-    m = params.model_config()
     out: dict[str, dict[str, str]] = {}
     for p in ("voxel", "pointcloud"):
         vs = [v for v in params.train_runs.variants if get_variant(v).paradigm == p]
         if not vs:
             continue
+        m = params.model_config(p)
         tc = params.train_config(vs[0])
         common = {"training iterations": str(tc.steps), "image size": f"{m.image_size}x{m.image_size}x3",
                   "batch size": str(tc.batch_size), "optimizer": tc.optimizer.upper() if tc.optimizer == "lamb"

@@ -8,8 +8,9 @@ byte for byte, what :func:`hypertasr.report.results.load_results` reads of them 
 - ``train/metrics.json`` and the dvclive curves ``train/live/plots/metrics/train/<name>.tsv``;
 - ``eval/metrics.json`` and ``eval/episodes.csv``;
 - ``offline/metrics.json`` (``runs/offline/<run>/metrics.json``, the offline keypose metric);
-- ``eval/rollouts/<task>_{success,failure}/frames.npy``, for the runs of the variant whose rollout
-  strips the report draws (``report.rollout_variant``; it draws the lowest seed's).
+- ``eval/rollouts/<task>_{success,failure}/frames.npy``, for the one run whose rollout strips the
+  report draws (``report.rollout_variant``'s lowest seed), read at every k-th pixel so that no
+  side exceeds ``ROLLOUT_SIDE`` (the strips' resolution; the eval renders may be larger).
 
 The run's training speed (``runs/timing/<run>.json``, wall clock) goes to ``runs/timing/train/<run>.json``
 instead, beside the other timing records: its bytes change from run to run, and the summary's must not.
@@ -25,12 +26,16 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
+
 from hypertasr.errors import InputError
 
 CURVES = Path("live") / "plots" / "metrics" / "train"
 """Where a train run keeps its dvclive curves (relative to the run folder, in both places)."""
 ROLLOUTS = "rollouts"
 """The eval folder's rollout episodes, ``<task>_{success,failure}/frames.npy``."""
+ROLLOUT_SIDE = 128
+"""The largest side of the rollout frames a summary keeps, in pixels."""
 
 
 class SummaryError(InputError, ValueError):
@@ -57,10 +62,23 @@ def copy_timing(src: str | Path, dst: str | Path) -> Path:
     return dst
 
 
+def _copy_frames(src: Path, dst: Path) -> None:
+    """frames.npy (K, H, W, 3) at the smallest integer stride that brings H and W to at most
+    ``ROLLOUT_SIDE`` (the middle pixel of each block), as an .npy again."""
+    frames = np.load(src, allow_pickle=False)
+    k = -(-max(frames.shape[1:3]) // ROLLOUT_SIDE)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if k == 1:
+        shutil.copyfile(src, dst)
+    else:
+        np.save(dst, np.ascontiguousarray(frames[:, k // 2::k, k // 2::k]), allow_pickle=False)
+
+
 def summarise_run(train_dir: str | Path, eval_dir: str | Path, offline_metrics: str | Path, out_dir: str | Path, *,
                   rollouts: bool) -> list[Path]:
     """Copy one run's report inputs into ``out_dir`` (replacing it; see the module text); returns
-    the files written, sorted.  ``rollouts``: also copy the eval rollouts' frames."""
+    the files written, sorted.  ``rollouts``: also copy the eval rollouts' frames (at most
+    ``ROLLOUT_SIDE`` pixels a side)."""
     train_dir, eval_dir, out_dir = Path(train_dir), Path(eval_dir), Path(out_dir)
     for folder, stage in ((train_dir, "train"), (eval_dir, "eval")):
         if not folder.is_dir():
@@ -73,9 +91,8 @@ def summarise_run(train_dir: str | Path, eval_dir: str | Path, offline_metrics: 
     if not curves:
         raise SummaryError(f"{train_dir / CURVES}: no training curves (*.tsv)")
     jobs += [(c, Path("train") / CURVES / c.name) for c in curves]
-    if rollouts:
-        frames = sorted((eval_dir / ROLLOUTS).glob("*/frames.npy"))
-        jobs += [(f, Path("eval") / ROLLOUTS / f.parent.name / f.name) for f in frames]
+    frames = sorted((eval_dir / ROLLOUTS).glob("*/frames.npy")) if rollouts else []
+    frame_jobs = [(f, Path("eval") / ROLLOUTS / f.parent.name / f.name) for f in frames]
     for src, _ in jobs:  # check everything before writing anything
         _require(src)
     # Written beside, then swapped in: a failure leaves the previous summary as it was.
@@ -83,6 +100,9 @@ def summarise_run(train_dir: str | Path, eval_dir: str | Path, offline_metrics: 
     shutil.rmtree(tmp, ignore_errors=True)
     for src, rel in jobs:
         _copy(src, tmp / rel)
+    for src, rel in frame_jobs:
+        _copy_frames(src, tmp / rel)
+    jobs += frame_jobs
     shutil.rmtree(out_dir, ignore_errors=True)
     tmp.rename(out_dir)
     return sorted(out_dir / rel for _, rel in jobs)

@@ -22,7 +22,7 @@ from torch import nn
 
 from hypertasr.config.encoders import BackboneConfig, VAEConfig
 from hypertasr.devices import describe
-from hypertasr.encoders.backbone import MaskedAutoencoder, PatchMask, ResNetBackbone
+from hypertasr.encoders.backbone import MaskedAutoencoder, PatchMask, RandomCrop, ResNetBackbone
 from hypertasr.encoders.images import ImageDataset
 from hypertasr.encoders.store import save_encoder
 from hypertasr.encoders.vae import ProgressVAE
@@ -64,15 +64,18 @@ def train_backbone(images: np.ndarray, cfg: BackboneConfig, seed: int, out_dir: 
                    progress: bool = True, device: torch.device | None = None) -> ResNetBackbone:
     """Masked-autoencoder pretraining on uint8 images (N, H, W, 3); returns the backbone frozen.
 
-    H and W must be divisible by ``cfg.stride``.
+    H and W must be divisible by ``cfg.stride``.  With ``cfg.crop`` each step sees a random
+    window of that size of each image, masked as the whole image would be.
     """
     h, w = np.asarray(images).shape[1:3]
     if h % cfg.stride or w % cfg.stride:
         raise ValueError(f"image size {h}x{w} is not divisible by the backbone stride {cfg.stride}")
     with seeded(seed, "backbone-init"):
         model = MaskedAutoencoder(ResNetBackbone(cfg))
-    _fit(model, images, cfg, seed, out_dir, progress, "backbone", PatchMask(cfg.mask_ratio, cfg.mask_patch),
-         device=device)
+    augment = PatchMask(cfg.mask_ratio, cfg.mask_patch)
+    if cfg.crop:
+        augment = RandomCrop(cfg.crop, then=augment)
+    _fit(model, images, cfg, seed, out_dir, progress, "backbone", augment, device=device)
     return model.backbone.freeze()
 
 
