@@ -167,3 +167,22 @@ def test_stage_times_sum_per_kind_and_group():
     assert rows["train"][1] == str(n_runs) and rows["train"][2].value == pytest.approx(train_wall / 60)
     assert rows["**data**"][2].value == pytest.approx((25.0 + 12.0) / 60) and rows["**data**"][5] == "10"
     assert rows["**all stages**"][1] == str(4 + 1 + 2 * n_runs)
+
+
+def test_rollout_strip_wraps_long_episodes(tmp_path):
+    """A 25-keypose failure wraps onto rows of STRIP_COLUMNS frames; the figure's width does not grow
+    with the episode's length, so each frame keeps its size at the page's width."""
+    from PIL import Image
+
+    from hypertasr.report.figures import STRIP_COLUMNS, rollout_strip
+
+    frame = np.zeros((8, 8, 3), np.uint8)
+    short = rollout_strip({"success": np.stack([frame] * 3), "failure": None}, "t", "v", tmp_path / "a.png")
+    long = rollout_strip({"success": np.stack([frame] * 4), "failure": np.stack([frame] * 25)}, "t", "v",
+                         tmp_path / "b.png")
+    (w_short, h_short), (w_long, h_long) = Image.open(short).size, Image.open(long).size
+    assert w_long <= 100 * (1.6 * STRIP_COLUMNS + 0.6) + 1  # at most STRIP_COLUMNS frames across
+    rows = 1 + math.ceil(25 / STRIP_COLUMNS)  # success on one row, the failure on four
+    assert h_long == round(100 * (1.75 * rows + 0.4))
+    assert h_short == round(100 * (1.75 * 2 + 0.4))  # one row each, the absent failure included
+    assert w_short < w_long

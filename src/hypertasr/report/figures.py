@@ -144,26 +144,36 @@ def saliency_keyposes(maps: dict[tuple[str, str], dict], variants: Sequence[str]
         return save_png(fig, path)
 
 
+STRIP_COLUMNS = 8
+"""Keyposes per row of a rollout strip: a long episode wraps onto more rows, so at the page's
+width each frame stays about 150 px wide whatever the episode's length."""
+
+
 def rollout_strip(frames: dict[str, np.ndarray | None], task: str, variant: str, path: str | Path) -> Path:
-    """RGB at the keyposes of one successful and one failed episode (rows); absent ones say so."""
-    k = max([len(f) for f in frames.values() if f is not None] or [1])
+    """RGB at the keyposes of one successful and one failed episode, each wrapped onto rows of
+    :data:`STRIP_COLUMNS` frames; an absent episode gets one row that says so."""
+    kinds = ("success", "failure")
+    n = {kind: 0 if frames.get(kind) is None else len(frames[kind]) for kind in kinds}
+    cols = min(STRIP_COLUMNS, max([*n.values(), 1]))
+    rows = [(kind, r) for kind in kinds for r in range(max(1, -(-n[kind] // cols)))]
     with plt.rc_context(_RC):
-        fig, axes = plt.subplots(2, k, figsize=(1.6 * k + 0.6, 3.6), squeeze=False)
-        for row, kind in enumerate(("success", "failure")):
+        fig, axes = plt.subplots(len(rows), cols, figsize=(1.6 * cols + 0.6, 1.75 * len(rows) + 0.4),
+                                 squeeze=False)
+        for (kind, r), row_axes in zip(rows, axes, strict=True):
             f = frames.get(kind)
-            for c in range(k):
-                ax = axes[row, c]
+            for c, ax in enumerate(row_axes):
+                kp = r * cols + c
                 ax.set_xticks([])
                 ax.set_yticks([])
-                if f is not None and c < len(f):
-                    ax.imshow(f[c], interpolation="nearest")
-                    ax.set_title(f"{kind} · kp {c}" if c == 0 else f"kp {c}", fontsize=7,
+                if kp < n[kind]:
+                    ax.imshow(f[kp], interpolation="nearest")
+                    ax.set_title(f"{kind} · kp {kp}" if kp == 0 else f"kp {kp}", fontsize=8,
                                  color="#1a7f37" if kind == "success" else "#b42318")
                 else:
                     ax.axis("off")
-                    if c == 0:
-                        ax.text(0.5, 0.5, f"no {kind}\nepisode", ha="center", va="center", fontsize=8,
+                    if n[kind] == 0 and c == 0:
+                        ax.text(0.5, 0.5, f"no {kind}\nepisode", ha="center", va="center", fontsize=9,
                                 transform=ax.transAxes)
-        fig.suptitle(f"{task} ({variant})", fontsize=9)
+        fig.suptitle(f"{task} ({variant})", fontsize=10)
         fig.tight_layout()
         return save_png(fig, path)
