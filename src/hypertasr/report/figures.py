@@ -145,8 +145,8 @@ def saliency_keyposes(maps: dict[tuple[str, str], dict], variants: Sequence[str]
 
 
 STRIP_COLUMNS = 8
-"""Keyposes per row of a rollout strip: a long episode wraps onto more rows, so at the page's
-width each frame stays about 150 px wide whatever the episode's length."""
+"""Keyposes per row of a rollout strip: a long episode wraps onto more rows, so each frame stays
+160 px wide in the PNG (about 120 px on the report page) whatever the episode's length."""
 
 
 def rollout_strip(frames: dict[str, np.ndarray | None], task: str, variant: str, path: str | Path) -> Path:
