@@ -105,3 +105,14 @@ def test_closure_finds_function_level_and_relative_imports(tmp_path):
     closure = {f.relative_to(SRC).as_posix() for f in import_closure(script)}
     assert {"hypertasr/__init__.py", "hypertasr/data/__init__.py", "hypertasr/data/demos.py"} <= closure
     assert "hypertasr/config/__init__.py" in closure  # demos.py imports it at module level
+
+
+def test_per_run_stages_do_not_depend_on_the_run_list():
+    """A stage per run (foreach train_runs.runs) reads its own run's entry, never the whole list:
+    adding a seed to train_runs must leave every existing run's stages up to date."""
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    per_run = {k: v["do"] for k, v in stages.items() if v.get("foreach") == "${train_runs.runs}"}
+    assert {"train", "offline", "eval", "summary"} <= set(per_run)
+    for name, body in per_run.items():
+        keys = [p if isinstance(p, str) else next(iter(p)) for p in body.get("params", [])]
+        assert not [k for k in keys if k == "train_runs" or k.startswith("train_runs.")], name

@@ -87,7 +87,8 @@ def test_large_rollout_frames_are_kept_at_the_strips_resolution(tmp_path):
     assert (out / "eval" / "episodes.csv").read_bytes() == (ev / "episodes.csv").read_bytes()
 
 
-def test_only_the_rollout_variants_lowest_seed_carries_frames(tmp_path, monkeypatch):
+def test_only_the_rollout_run_carries_frames(tmp_path, monkeypatch):
+    """Run <report.rollout_variant>-<report.rollout_seed> alone, whatever other seeds train_runs lists."""
     import types
 
     import hypertasr.pipeline.summary as P
@@ -95,11 +96,10 @@ def test_only_the_rollout_variants_lowest_seed_carries_frames(tmp_path, monkeypa
     seen = {}
     monkeypatch.setattr(P, "summarise_run", lambda *a, rollouts, **k: seen.setdefault("r", []).append(rollouts) or [])
     monkeypatch.setattr(P, "copy_timing", lambda src, dst: Path(dst))
-    params = types.SimpleNamespace(report=types.SimpleNamespace(rollout_variant="3dda"),
-                                   train_runs=types.SimpleNamespace(seeds=lambda v: (1, 2) if v == "3dda" else (0,)))
-    for variant, seed in (("3dda", 1), ("3dda", 2), ("gnfactor", 0)):
+    params = types.SimpleNamespace(report=types.SimpleNamespace(rollout_variant="3dda", rollout_seed=2))
+    for variant, seed in (("3dda", 1), ("3dda", 2), ("gnfactor", 2)):
         P.run_summary(params, variant, seed, tmp_path / "s", tmp_path / "t.json")
-    assert seen["r"] == [True, False, False]
+    assert seen["r"] == [False, True, False]
 
 
 def test_a_missing_input_fails_and_keeps_the_previous_summary(tmp_path):

@@ -7,8 +7,8 @@ so that the report can be rebuilt from a commit without the DVC cache:
   ``train/metrics.json`` and dvclive curves ``train/live/plots/metrics/train/<name>.tsv``
   (columns ``step``, ``<name>``);
   ``eval/metrics.json``, ``eval/episodes.csv``, ``offline/metrics.json`` (the offline keypose
-  metric; optional, but then for every run), and for the runs of ``report.rollout_variant``
-  ``eval/rollouts/<task>_{success,failure}/frames.npy``;
+  metric; optional, but then for every run), and for the one run that
+  ``summary@`` gave them (``<report.rollout_variant>-<report.rollout_seed>``) ``eval/rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/timing/train/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``; summary@ copies it);
 - ``runs/oracle/metrics.json``;
 - ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`);
@@ -301,12 +301,12 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
         timing[v, s] = None if secs is None else float(secs)
         ev = summary / "eval"
         evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv", stuck)
-    for v in seeds:  # the lowest seed's rollouts (the summaries of report.rollout_variant carry them)
+    for v, s in runs:  # only report.rollout_variant-report.rollout_seed's summary carries them
         for task in tasks:
             for kind in ("success", "failure"):
-                p = root_runs / "summary" / f"{v}-{seeds[v][0]}" / "eval" / "rollouts" / f"{task}_{kind}"
+                p = root_runs / "summary" / f"{v}-{s}" / "eval" / "rollouts" / f"{task}_{kind}"
                 if (p / "frames.npy").is_file():
-                    rollouts[v, task, kind] = p
+                    rollouts.setdefault((v, task, kind), p)
     offline_files = {(v, s): root_runs / "summary" / f"{v}-{s}" / "offline" / "metrics.json" for v, s in runs}
     present = [k for k, p in offline_files.items() if p.is_file()]
     if present and len(present) < len(offline_files):
