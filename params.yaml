@@ -163,6 +163,12 @@ train_runs:
     gnfactor-2:
       variant: gnfactor
       seed: 2
+    gnfactor-3:
+      variant: gnfactor
+      seed: 3
+    gnfactor-4:
+      variant: gnfactor
+      seed: 4
     gnfactor_hypertasr-0:
       variant: gnfactor_hypertasr
       seed: 0
@@ -172,6 +178,12 @@ train_runs:
     gnfactor_hypertasr-2:
       variant: gnfactor_hypertasr
       seed: 2
+    gnfactor_hypertasr-3:
+      variant: gnfactor_hypertasr
+      seed: 3
+    gnfactor_hypertasr-4:
+      variant: gnfactor_hypertasr
+      seed: 4
     gnfactor_hypertasr_distill-0:
       variant: gnfactor_hypertasr_distill
       seed: 0
@@ -190,6 +202,12 @@ train_runs:
     3dda-2:
       variant: 3dda
       seed: 2
+    3dda-3:
+      variant: 3dda
+      seed: 3
+    3dda-4:
+      variant: 3dda
+      seed: 4
     3dda_transformer-0:
       variant: 3dda_transformer
       seed: 0
@@ -208,6 +226,12 @@ train_runs:
     3dda_hypertasr-2:
       variant: 3dda_hypertasr
       seed: 2
+    3dda_hypertasr-3:
+      variant: 3dda_hypertasr
+      seed: 3
+    3dda_hypertasr-4:
+      variant: 3dda_hypertasr
+      seed: 4
     3dda_hypertasr_tau-0:
       variant: 3dda_hypertasr_tau
       seed: 0
