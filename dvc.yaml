@@ -520,7 +520,7 @@ stages:
             cache: false
   summary:
     # The part of a run's outputs the report reads (train metrics and curves, eval metrics and
-    # episodes, the offline metric; the rollout frames of run <report.rollout_variant>-<report.rollout_seed>), copied
+    # episodes, the offline metric; the rollout frames of run <report.rollout_variant>-<report.saliency_seed>), copied
     # into runs/summary/<run>/ (the train timing into runs/timing/train/) and committed
     # to git, so that `dvc repro --single-item report` rebuilds the report without the DVC cache,
     # and a DAG longer than a session can be run in parts on hosts that keep none (README).
@@ -548,8 +548,8 @@ stages:
         - src/hypertasr/stage.py
       params:
         - profile
-        - report.rollout_variant  # run <rollout_variant>-<rollout_seed> carries the frames
-        - report.rollout_seed
+        - report.rollout_variant  # run <rollout_variant>-<saliency_seed> carries the frames
+        - report.saliency_seed
       outs:
         - runs/summary/${key}:
             cache: false

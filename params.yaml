@@ -275,7 +275,6 @@ report:
   saliency_episode: 0
   saliency_seed: 0
   rollout_variant: 3dda_hypertasr
-  rollout_seed: 0
   alpha: 0.05
   min_effect: 0.05
   equivalence_margin: 0.05

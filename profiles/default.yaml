@@ -145,9 +145,8 @@ report:                 # the report stage and its attention maps (saliency@<var
   saliency_variants: [gnfactor, gnfactor_hypertasr, 3dda, 3dda_hypertasr]
   saliency_tasks: [pick_cube, stack_cube]
   saliency_episode: 0
-  saliency_seed: 0
+  saliency_seed: 0       # the seed of the pictured runs: attention maps, and rollout_variant's strips
   rollout_variant: 3dda_hypertasr
-  rollout_seed: 0       # run <rollout_variant>-<rollout_seed> gives the rollout strips
   alpha: 0.05           # one-sided Welch t-tests across seeds
   min_effect: 0.05      # 5 points: smaller improvements do not count as the claimed effect
   equivalence_margin: 0.05  # claim 6, TOST margin (absolute success rate)

@@ -3,11 +3,11 @@
 Copies, byte for byte, runs/train/<run>/metrics.json and its training curves
 (live/plots/metrics/train/*.tsv), runs/eval/<run>/metrics.json and episodes.csv, and
 runs/offline/<run>/metrics.json into runs/summary/<run>/ (for run
-<report.rollout_variant>-<report.rollout_seed> also the rollout frames,
+<report.rollout_variant>-<report.saliency_seed> also the rollout frames,
 runs/eval/<run>/rollouts/*/frames.npy), and runs/timing/<run>.json (wall clock) to
 runs/timing/train/<run>.json.  Both are committed (cache: false), so the report can be rebuilt
 from a commit with `dvc repro --single-item report` on a clone that has no DVC cache.
-Reads params `report.rollout_variant` and `report.rollout_seed`.
+Reads params `report.rollout_variant` and `report.saliency_seed`.
 """
 
 from hypertasr import stage

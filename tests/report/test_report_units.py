@@ -123,8 +123,7 @@ def test_report_params_errors_name_the_key(tmp_path):
     base = yaml.safe_load((Path(__file__).parents[2] / "params.yaml").read_text())
     for key, value, msg in (("saliency_tasks", ["nope"], "report.saliency_tasks[0]"),
                             ("rollout_variant", "nope", "report.rollout_variant"),
-                            ("alpha", 0.9, "report.alpha"), ("saliency_seed", 7, "report.saliency_seed"),
-                            ("rollout_seed", 7, "report.rollout_seed"), ("rollout_seed", -1, "report.rollout_seed")):
+                            ("alpha", 0.9, "report.alpha"), ("saliency_seed", 7, "report.saliency_seed")):
         bad = {**base, "report": {**base["report"], key: value}}
         path = tmp_path / "p.yaml"
         path.write_text(yaml.safe_dump(bad))

@@ -88,18 +88,26 @@ def test_large_rollout_frames_are_kept_at_the_strips_resolution(tmp_path):
 
 
 def test_only_the_rollout_run_carries_frames(tmp_path, monkeypatch):
-    """Run <report.rollout_variant>-<report.rollout_seed> alone, whatever other seeds train_runs lists."""
+    """Run <report.rollout_variant>-<report.saliency_seed> alone, whatever other seeds train_runs lists;
+    a rollout run that train_runs lacks is an error naming the key."""
     import types
 
     import hypertasr.pipeline.summary as P
+    from hypertasr.config import ParamsError
 
     seen = {}
     monkeypatch.setattr(P, "summarise_run", lambda *a, rollouts, **k: seen.setdefault("r", []).append(rollouts) or [])
     monkeypatch.setattr(P, "copy_timing", lambda src, dst: Path(dst))
-    params = types.SimpleNamespace(report=types.SimpleNamespace(rollout_variant="3dda", rollout_seed=2))
-    for variant, seed in (("3dda", 1), ("3dda", 2), ("gnfactor", 2)):
+    pairs = (("3dda", 1), ("3dda", 2), ("gnfactor", 2))
+    params = types.SimpleNamespace(report=types.SimpleNamespace(rollout_variant="3dda", saliency_seed=2),
+                                   train_runs=types.SimpleNamespace(pairs=pairs))
+    for variant, seed in pairs:
         P.run_summary(params, variant, seed, tmp_path / "s", tmp_path / "t.json")
     assert seen["r"] == [False, True, False]
+    params.report.saliency_seed = 0
+    with pytest.raises(ParamsError, match="report.saliency_seed"):
+        P.run_summary(params, "3dda", 1, tmp_path / "s", tmp_path / "t.json")
+    assert len(seen["r"]) == 3
 
 
 def test_a_missing_input_fails_and_keeps_the_previous_summary(tmp_path):

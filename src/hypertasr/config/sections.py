@@ -213,10 +213,6 @@ class ReportParams:
     """Training seed of the runs the maps come from (``<variant>-<seed>`` must be in train_runs.runs)."""
     rollout_variant: str = "3dda_hypertasr"
     """Variant whose rollout strips (a successful and a failed episode per task) the report shows."""
-    rollout_seed: int = 0
-    """Training seed of the run the rollout strips come from (``<rollout_variant>-<rollout_seed>``
-    must be in train_runs.runs). Only that run's summary carries the frames, so adding seeds to
-    train_runs leaves every other run's summary stage unchanged."""
     alpha: float = 0.05
     """Significance level of the claim tests (one-sided Welch t-tests across seeds)."""
     min_effect: float = 0.05
@@ -232,7 +228,6 @@ class ReportParams:
     Empty by default so that the report's bytes do not change on every commit."""
 
     def validate(self, key: str) -> None:
-        _check(self.rollout_seed >= 0, f"{key}.rollout_seed", f"must be >= 0, got {self.rollout_seed}")
         _check(self.saliency_episode >= 0, f"{key}.saliency_episode", f"must be >= 0, got {self.saliency_episode}")
         _check(0 < self.alpha < 0.5, f"{key}.alpha", f"must be in (0, 0.5), got {self.alpha}")
         _check(0 <= self.min_effect <= 1, f"{key}.min_effect", f"must be in [0, 1], got {self.min_effect}")
@@ -253,6 +248,3 @@ class ReportParams:
                    "train_runs.runs")
         _check(self.rollout_variant in runs.variants, "report.rollout_variant",
                f"variant '{self.rollout_variant}' has no run in train_runs.runs")
-        _check((self.rollout_variant, self.rollout_seed) in runs.pairs, "report.rollout_seed",
-               f"run '{self.rollout_variant}-{self.rollout_seed}' (report.rollout_variant at this seed) is not "
-               "in train_runs.runs")

@@ -8,7 +8,7 @@ so that the report can be rebuilt from a commit without the DVC cache:
   (columns ``step``, ``<name>``);
   ``eval/metrics.json``, ``eval/episodes.csv``, ``offline/metrics.json`` (the offline keypose
   metric; optional, but then for every run), and for the one run that
-  ``summary@`` gave them (``<report.rollout_variant>-<report.rollout_seed>``) ``eval/rollouts/<task>_{success,failure}/frames.npy``;
+  ``summary@`` gave them (``<report.rollout_variant>-<report.saliency_seed>``) ``eval/rollouts/<task>_{success,failure}/frames.npy``;
 - ``runs/timing/train/<variant>-<seed>.json`` (wall clock: ``s_per_1k_steps``; summary@ copies it);
 - ``runs/oracle/metrics.json``;
 - ``runs/saliency/<variant>/<task>.npz`` (see :mod:`hypertasr.eval.saliency`);
@@ -301,7 +301,7 @@ def load_results(root: str | Path, profile: str, tasks: Sequence[str], runs: Seq
         timing[v, s] = None if secs is None else float(secs)
         ev = summary / "eval"
         evals[v, s] = load_eval(ev / "metrics.json", tasks, ev / "episodes.csv", stuck)
-    for v, s in runs:  # only report.rollout_variant-report.rollout_seed's summary carries them
+    for v, s in runs:  # only <report.rollout_variant>-<report.saliency_seed>'s summary carries them
         for task in tasks:
             for kind in ("success", "failure"):
                 p = root_runs / "summary" / f"{v}-{s}" / "eval" / "rollouts" / f"{task}_{kind}"

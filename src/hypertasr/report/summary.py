@@ -9,7 +9,7 @@ byte for byte, what :func:`hypertasr.report.results.load_results` reads of them 
 - ``eval/metrics.json`` and ``eval/episodes.csv``;
 - ``offline/metrics.json`` (``runs/offline/<run>/metrics.json``, the offline keypose metric);
 - ``eval/rollouts/<task>_{success,failure}/frames.npy``, for the one run whose rollout strips the
-  report draws (``<report.rollout_variant>-<report.rollout_seed>``), read at every k-th pixel so that no
+  report draws (``<report.rollout_variant>-<report.saliency_seed>``), read at every k-th pixel so that no
   side exceeds ``ROLLOUT_SIDE`` (the strips' resolution; the eval renders may be larger).
 
 The run's training speed (``runs/timing/<run>.json``, wall clock) goes to ``runs/timing/train/<run>.json``
