@@ -166,9 +166,6 @@ train_runs:
     gnfactor-3:
       variant: gnfactor
       seed: 3
-    gnfactor-4:
-      variant: gnfactor
-      seed: 4
     gnfactor_hypertasr-0:
       variant: gnfactor_hypertasr
       seed: 0
@@ -181,9 +178,6 @@ train_runs:
     gnfactor_hypertasr-3:
       variant: gnfactor_hypertasr
       seed: 3
-    gnfactor_hypertasr-4:
-      variant: gnfactor_hypertasr
-      seed: 4
     gnfactor_hypertasr_distill-0:
       variant: gnfactor_hypertasr_distill
       seed: 0
@@ -205,9 +199,6 @@ train_runs:
     3dda-3:
       variant: 3dda
       seed: 3
-    3dda-4:
-      variant: 3dda
-      seed: 4
     3dda_transformer-0:
       variant: 3dda_transformer
       seed: 0
@@ -229,9 +220,6 @@ train_runs:
     3dda_hypertasr-3:
       variant: 3dda_hypertasr
       seed: 3
-    3dda_hypertasr-4:
-      variant: 3dda_hypertasr
-      seed: 4
     3dda_hypertasr_tau-0:
       variant: 3dda_hypertasr_tau
       seed: 0
