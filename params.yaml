@@ -166,6 +166,12 @@ train_runs:
     gnfactor-3:
       variant: gnfactor
       seed: 3
+    gnfactor-4:
+      variant: gnfactor
+      seed: 4
+    gnfactor-5:
+      variant: gnfactor
+      seed: 5
     gnfactor_hypertasr-0:
       variant: gnfactor_hypertasr
       seed: 0
@@ -178,6 +184,12 @@ train_runs:
     gnfactor_hypertasr-3:
       variant: gnfactor_hypertasr
       seed: 3
+    gnfactor_hypertasr-4:
+      variant: gnfactor_hypertasr
+      seed: 4
+    gnfactor_hypertasr-5:
+      variant: gnfactor_hypertasr
+      seed: 5
     gnfactor_hypertasr_distill-0:
       variant: gnfactor_hypertasr_distill
       seed: 0
@@ -199,6 +211,9 @@ train_runs:
     3dda-3:
       variant: 3dda
       seed: 3
+    3dda-4:
+      variant: 3dda
+      seed: 4
     3dda_transformer-0:
       variant: 3dda_transformer
       seed: 0
@@ -220,6 +235,9 @@ train_runs:
     3dda_hypertasr-3:
       variant: 3dda_hypertasr
       seed: 3
+    3dda_hypertasr-4:
+      variant: 3dda_hypertasr
+      seed: 4
     3dda_hypertasr_tau-0:
       variant: 3dda_hypertasr_tau
       seed: 0

@@ -91,16 +91,20 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 3000}
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
-  runs:                 # replication is the run, so claims 1 and 2's four variants get 4 seeds each,
+  runs:                 # replication is the run, so claims 1 and 2's four variants get 5 or 6 seeds,
                         # and the two point-cloud ablations that separate tau from psi get 3
     gnfactor-0: {variant: gnfactor, seed: 0}
     gnfactor-1: {variant: gnfactor, seed: 1}
     gnfactor-2: {variant: gnfactor, seed: 2}
     gnfactor-3: {variant: gnfactor, seed: 3}
+    gnfactor-4: {variant: gnfactor, seed: 4}
+    gnfactor-5: {variant: gnfactor, seed: 5}
     gnfactor_hypertasr-0: {variant: gnfactor_hypertasr, seed: 0}
     gnfactor_hypertasr-1: {variant: gnfactor_hypertasr, seed: 1}
     gnfactor_hypertasr-2: {variant: gnfactor_hypertasr, seed: 2}
     gnfactor_hypertasr-3: {variant: gnfactor_hypertasr, seed: 3}
+    gnfactor_hypertasr-4: {variant: gnfactor_hypertasr, seed: 4}
+    gnfactor_hypertasr-5: {variant: gnfactor_hypertasr, seed: 5}
     gnfactor_hypertasr_distill-0: {variant: gnfactor_hypertasr_distill, seed: 0}
     gnfactor_hypertasr_tau-0: {variant: gnfactor_hypertasr_tau, seed: 0}
     gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
@@ -108,6 +112,7 @@ train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stage
     3dda-1: {variant: 3dda, seed: 1}
     3dda-2: {variant: 3dda, seed: 2}
     3dda-3: {variant: 3dda, seed: 3}
+    3dda-4: {variant: 3dda, seed: 4}
     3dda_transformer-0: {variant: 3dda_transformer, seed: 0}
     3dda_transformer-1: {variant: 3dda_transformer, seed: 1}
     3dda_transformer-2: {variant: 3dda_transformer, seed: 2}
@@ -115,6 +120,7 @@ train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stage
     3dda_hypertasr-1: {variant: 3dda_hypertasr, seed: 1}
     3dda_hypertasr-2: {variant: 3dda_hypertasr, seed: 2}
     3dda_hypertasr-3: {variant: 3dda_hypertasr, seed: 3}
+    3dda_hypertasr-4: {variant: 3dda_hypertasr, seed: 4}
     3dda_hypertasr_tau-0: {variant: 3dda_hypertasr_tau, seed: 0}
     3dda_hypertasr_tau-1: {variant: 3dda_hypertasr_tau, seed: 1}
     3dda_hypertasr_tau-2: {variant: 3dda_hypertasr_tau, seed: 2}
