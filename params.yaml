@@ -214,6 +214,9 @@ train_runs:
     3dda-4:
       variant: 3dda
       seed: 4
+    3dda-5:
+      variant: 3dda
+      seed: 5
     3dda_transformer-0:
       variant: 3dda_transformer
       seed: 0
@@ -238,6 +241,9 @@ train_runs:
     3dda_hypertasr-4:
       variant: 3dda_hypertasr
       seed: 4
+    3dda_hypertasr-5:
+      variant: 3dda_hypertasr
+      seed: 5
     3dda_hypertasr_tau-0:
       variant: 3dda_hypertasr_tau
       seed: 0

@@ -91,7 +91,7 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 3000}
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
-  runs:                 # replication is the run, so claims 1 and 2's four variants get 5 or 6 seeds,
+  runs:                 # replication is the run, so claims 1 and 2's four variants get 6 seeds,
                         # and the two point-cloud ablations that separate tau from psi get 3
     gnfactor-0: {variant: gnfactor, seed: 0}
     gnfactor-1: {variant: gnfactor, seed: 1}
@@ -113,6 +113,7 @@ train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stage
     3dda-2: {variant: 3dda, seed: 2}
     3dda-3: {variant: 3dda, seed: 3}
     3dda-4: {variant: 3dda, seed: 4}
+    3dda-5: {variant: 3dda, seed: 5}
     3dda_transformer-0: {variant: 3dda_transformer, seed: 0}
     3dda_transformer-1: {variant: 3dda_transformer, seed: 1}
     3dda_transformer-2: {variant: 3dda_transformer, seed: 2}
@@ -121,6 +122,7 @@ train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stage
     3dda_hypertasr-2: {variant: 3dda_hypertasr, seed: 2}
     3dda_hypertasr-3: {variant: 3dda_hypertasr, seed: 3}
     3dda_hypertasr-4: {variant: 3dda_hypertasr, seed: 4}
+    3dda_hypertasr-5: {variant: 3dda_hypertasr, seed: 5}
     3dda_hypertasr_tau-0: {variant: 3dda_hypertasr_tau, seed: 0}
     3dda_hypertasr_tau-1: {variant: 3dda_hypertasr_tau, seed: 1}
     3dda_hypertasr_tau-2: {variant: 3dda_hypertasr_tau, seed: 2}
