@@ -187,6 +187,9 @@ train_runs:
     gnfactor_hypertasr-4:
       variant: gnfactor_hypertasr
       seed: 4
+    gnfactor_hypertasr-5:
+      variant: gnfactor_hypertasr
+      seed: 5
     gnfactor_hypertasr_distill-0:
       variant: gnfactor_hypertasr_distill
       seed: 0

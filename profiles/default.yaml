@@ -91,7 +91,7 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 3000}
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
-  runs:                 # replication is the run, so claims 1 and 2's four variants get 5 or 6 seeds,
+  runs:                 # replication is the run, so claims 1 and 2's four variants get 6 seeds,
                         # and the two point-cloud ablations that separate tau from psi get 3
     gnfactor-0: {variant: gnfactor, seed: 0}
     gnfactor-1: {variant: gnfactor, seed: 1}
@@ -104,6 +104,7 @@ train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stage
     gnfactor_hypertasr-2: {variant: gnfactor_hypertasr, seed: 2}
     gnfactor_hypertasr-3: {variant: gnfactor_hypertasr, seed: 3}
     gnfactor_hypertasr-4: {variant: gnfactor_hypertasr, seed: 4}
+    gnfactor_hypertasr-5: {variant: gnfactor_hypertasr, seed: 5}
     gnfactor_hypertasr_distill-0: {variant: gnfactor_hypertasr_distill, seed: 0}
     gnfactor_hypertasr_tau-0: {variant: gnfactor_hypertasr_tau, seed: 0}
     gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
