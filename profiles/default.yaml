@@ -90,7 +90,7 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr: {optimizer: adam, lr: 0.001, steps: 3000}
   3dda_hypertasr_tau: {optimizer: adam, lr: 0.001, steps: 3000}
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
-train_runs:             # <variant>-<seed>: the train@, offline@ and eval@ stages; the claims' unit of
+train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summary@ stages; the claims' unit of
   runs:                 # replication is the run, so claims 1 and 2's four variants get 6 seeds,
                         # and the two point-cloud ablations that separate tau from psi get 3
     gnfactor-0: {variant: gnfactor, seed: 0}
