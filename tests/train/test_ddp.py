@@ -89,3 +89,16 @@ def test_world_size_must_divide_the_batch():
         TrainConfig(batch_size=8, world_size=3).validate("train")
     with pytest.raises(ParamsError, match=r"train\.world_size"):
         TrainConfig(world_size=0).validate("train")
+
+
+@pytest.mark.parametrize("stage_args", [["--run", "3dda-0"], ["--variant", "3dda", "--seed", "0"]])
+def test_torchrun_passes_the_train_stage_arguments_through(stage_args):
+    """The train stage's own arguments reach the rerun script unchanged: torchrun's parser must not
+    read them as its options (``--run`` abbreviates its ``--run-path``)."""
+    from torch.distributed.run import get_args_parser
+
+    cmd = torchrun_command(2, ["stages/train.py", *stage_args])
+    assert cmd[1:3] == ["-m", "torch.distributed.run"]
+    args = get_args_parser().parse_args(cmd[3:])
+    assert (args.nproc_per_node, args.training_script, args.training_script_args) == (
+        "2", "stages/train.py", stage_args)

@@ -57,9 +57,12 @@ def launched_by_torchrun() -> bool:
 
 
 def torchrun_command(world_size: int, argv: Sequence[str]) -> list[str]:
-    """The command that reruns ``argv`` (a script and its arguments) on ``world_size`` local processes."""
+    """The command that reruns ``argv`` (a script and its arguments) on ``world_size`` local processes.
+
+    ``--`` ends torchrun's own options: without it, torchrun's parser reads the train stage's
+    ``--run`` as an ambiguous abbreviation of its ``--run-path`` and exits 2."""
     return [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={world_size}",
-            *argv]
+            "--", *argv]
 
 
 def init_process_group(world_size: int, device: torch.device) -> DistContext:
