@@ -193,9 +193,21 @@ train_runs:
     gnfactor_hypertasr_distill-0:
       variant: gnfactor_hypertasr_distill
       seed: 0
+    gnfactor_hypertasr_distill-1:
+      variant: gnfactor_hypertasr_distill
+      seed: 1
+    gnfactor_hypertasr_distill-2:
+      variant: gnfactor_hypertasr_distill
+      seed: 2
     gnfactor_hypertasr_tau-0:
       variant: gnfactor_hypertasr_tau
       seed: 0
+    gnfactor_hypertasr_tau-1:
+      variant: gnfactor_hypertasr_tau
+      seed: 1
+    gnfactor_hypertasr_tau-2:
+      variant: gnfactor_hypertasr_tau
+      seed: 2
     gnfactor_hypertasr_theta_omega-0:
       variant: gnfactor_hypertasr_theta_omega
       seed: 0

@@ -92,7 +92,7 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summary@ stages; the claims' unit of
   runs:                 # replication is the run, so claims 1 and 2's four variants get 6 seeds,
-                        # and the two point-cloud ablations that separate tau from psi get 3
+                        # and the ablations of tau (both paradigms) and distillation get 3
     gnfactor-0: {variant: gnfactor, seed: 0}
     gnfactor-1: {variant: gnfactor, seed: 1}
     gnfactor-2: {variant: gnfactor, seed: 2}
@@ -106,7 +106,11 @@ train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summ
     gnfactor_hypertasr-4: {variant: gnfactor_hypertasr, seed: 4}
     gnfactor_hypertasr-5: {variant: gnfactor_hypertasr, seed: 5}
     gnfactor_hypertasr_distill-0: {variant: gnfactor_hypertasr_distill, seed: 0}
+    gnfactor_hypertasr_distill-1: {variant: gnfactor_hypertasr_distill, seed: 1}
+    gnfactor_hypertasr_distill-2: {variant: gnfactor_hypertasr_distill, seed: 2}
     gnfactor_hypertasr_tau-0: {variant: gnfactor_hypertasr_tau, seed: 0}
+    gnfactor_hypertasr_tau-1: {variant: gnfactor_hypertasr_tau, seed: 1}
+    gnfactor_hypertasr_tau-2: {variant: gnfactor_hypertasr_tau, seed: 2}
     gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
     3dda-0: {variant: 3dda, seed: 0}
     3dda-1: {variant: 3dda, seed: 1}
