@@ -211,6 +211,12 @@ train_runs:
     gnfactor_hypertasr_theta_omega-0:
       variant: gnfactor_hypertasr_theta_omega
       seed: 0
+    gnfactor_hypertasr_theta_omega-1:
+      variant: gnfactor_hypertasr_theta_omega
+      seed: 1
+    gnfactor_hypertasr_theta_omega-2:
+      variant: gnfactor_hypertasr_theta_omega
+      seed: 2
     3dda-0:
       variant: 3dda
       seed: 0
@@ -268,6 +274,12 @@ train_runs:
     3dda_hypertasr_theta_omega-0:
       variant: 3dda_hypertasr_theta_omega
       seed: 0
+    3dda_hypertasr_theta_omega-1:
+      variant: 3dda_hypertasr_theta_omega
+      seed: 1
+    3dda_hypertasr_theta_omega-2:
+      variant: 3dda_hypertasr_theta_omega
+      seed: 2
 train_augment_shift: 0.1
 train_augment_yaw_deg: 20.0
 offline:

@@ -78,7 +78,7 @@ train:                  # shared by every variant
   world_size: 1         # DDP processes (torchrun); batch_size must be a multiple of it
 variants:               # per-variant overrides of `train`: 10x the paper's rates (Tables 6-7: LAMB 5e-4,
                         # Adam 1e-4), which at 1500 steps left translation unlearned (docs/experiments.md),
-                        # and 3000 steps for both paradigms: the 18 runs of train_runs fill the 3 h budget
+                        # and 3000 steps for both paradigms: 18 such runs fill the 3 h budget; train_runs holds more
                         # (make bench models); gnfactor's offline hit rate was 12.5% at 1500 steps, 37% at 6000
   gnfactor: {optimizer: lamb, lr: 0.005, steps: 3000}
   gnfactor_hypertasr: {optimizer: lamb, lr: 0.005, steps: 3000}
@@ -92,7 +92,7 @@ variants:               # per-variant overrides of `train`: 10x the paper's rate
   3dda_hypertasr_theta_omega: {optimizer: adam, lr: 0.001, steps: 3000}
 train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summary@ stages; the claims' unit of
   runs:                 # replication is the run, so claims 1 and 2's four variants get 6 seeds,
-                        # and the ablations of tau (both paradigms) and distillation get 3
+                        # and every ablation gets 3
     gnfactor-0: {variant: gnfactor, seed: 0}
     gnfactor-1: {variant: gnfactor, seed: 1}
     gnfactor-2: {variant: gnfactor, seed: 2}
@@ -112,6 +112,8 @@ train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summ
     gnfactor_hypertasr_tau-1: {variant: gnfactor_hypertasr_tau, seed: 1}
     gnfactor_hypertasr_tau-2: {variant: gnfactor_hypertasr_tau, seed: 2}
     gnfactor_hypertasr_theta_omega-0: {variant: gnfactor_hypertasr_theta_omega, seed: 0}
+    gnfactor_hypertasr_theta_omega-1: {variant: gnfactor_hypertasr_theta_omega, seed: 1}
+    gnfactor_hypertasr_theta_omega-2: {variant: gnfactor_hypertasr_theta_omega, seed: 2}
     3dda-0: {variant: 3dda, seed: 0}
     3dda-1: {variant: 3dda, seed: 1}
     3dda-2: {variant: 3dda, seed: 2}
@@ -131,6 +133,8 @@ train_runs:             # <variant>-<seed>: the train@, offline@, eval@ and summ
     3dda_hypertasr_tau-1: {variant: 3dda_hypertasr_tau, seed: 1}
     3dda_hypertasr_tau-2: {variant: 3dda_hypertasr_tau, seed: 2}
     3dda_hypertasr_theta_omega-0: {variant: 3dda_hypertasr_theta_omega, seed: 0}
+    3dda_hypertasr_theta_omega-1: {variant: 3dda_hypertasr_theta_omega, seed: 1}
+    3dda_hypertasr_theta_omega-2: {variant: 3dda_hypertasr_theta_omega, seed: 2}
 train_augment_shift: 0.10   # metres per axis, then (first) a turn of up to 20 degrees about the
 train_augment_yaw_deg: 20.0 # vertical axis through the workspace centre: RVT's scene augmentation
 offline:                # the offline keypose metric (offline@<variant>-<seed>) on the validation demos
