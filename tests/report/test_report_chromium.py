@@ -39,3 +39,25 @@ def test_page_loads_in_chromium(report_dir, tmp_path):
     shot = tmp_path / "page.png"
     _chromium(f"--screenshot={shot}", "--window-size=1400,2400", (report_dir / "index.html").as_uri())
     assert shot.is_file() and shot.stat().st_size > 10_000
+
+
+_WIDTHS = """<script>
+window.addEventListener('load', () => {
+  const wide = [...document.querySelectorAll('table')].filter(t => t.scrollWidth > t.clientWidth + 1)
+    .map(t => `${t.id || '?'}:${t.scrollWidth}>${t.clientWidth}`);
+  const m = document.createElement('div');
+  m.id = 'widths';
+  m.textContent = `wide=[${wide.join(',')}]`;
+  document.body.appendChild(m);
+});
+</script></body>"""
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (scripts/setup.sh installs it)")
+def test_tables_fit_a_1400_px_window(report_dir, tmp_path):
+    """No table scrolls sideways at a common laptop width: the claims table's verdict column and
+    the per-task columns stay in view (headers break after underscores, claim texts wrap)."""
+    probe = tmp_path / "widths.html"
+    probe.write_text((report_dir / "index.html").read_text().replace("</body>", _WIDTHS, 1))
+    dom = _chromium("--window-size=1400,2400", "--dump-dom", probe.as_uri()).stdout
+    assert '<div id="widths">wide=[]</div>' in dom, dom[dom.find('<div id="widths">'):][:400]

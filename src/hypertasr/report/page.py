@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hypertasr.report.tables import Table, table_html, table_markdown
+from hypertasr.report.tables import Table, header_html, table_html, table_markdown
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,8 @@ h2{margin:0 0 10px;font-size:19px;color:#0d2b4f}
 table{border-collapse:collapse;margin:10px 0;font-size:12.5px;display:block;overflow-x:auto}
 caption{caption-side:top;text-align:left;font-weight:bold;padding:4px 0;color:#0d2b4f}
 th,td{padding:4px 8px;border-bottom:1px solid var(--line);text-align:center;white-space:nowrap}
-th{border-bottom:2px solid #0d2b4f;background:#f3f6f9} td:first-child,th:first-child{text-align:left}
+th{border-bottom:2px solid #0d2b4f;background:#f3f6f9;white-space:normal;vertical-align:bottom}
+td:first-child,th:first-child{text-align:left}
 tr.group td{background:#eef3f8;font-style:italic;text-align:left;color:#0d2b4f}
 sub{color:var(--muted);font-size:75%} .note{color:var(--muted);font-size:12px;margin:2px 0 12px}
 figure{margin:12px 0} figure img{max-width:100%;border:1px solid var(--line);border-radius:4px}
@@ -55,6 +56,7 @@ figcaption{color:var(--muted);font-size:13px}
 code{background:#f1f3f5;padding:1px 4px;border-radius:3px;font-size:90%}
 header code{background:rgba(255,255,255,.18);color:#fff}
 #claims td:nth-child(2){text-align:left}
+#claims td:nth-child(2),#claims td:nth-child(3){white-space:normal;min-width:160px}
 .v-supported{color:#1a7f37;font-weight:bold}.v-not{color:#b42318;font-weight:bold}.v-inc{color:#9a6700;font-weight:bold}
 .v-contra{color:#fff;background:#b42318;font-weight:bold}
 """
@@ -83,7 +85,7 @@ def markdown_table_html(md: str) -> str:
     if not rows:
         return f"<pre>{html.escape(md)}</pre>"
     out = ["<table>", f"<caption>{html.escape(caption)}</caption>" if caption else "",
-           "<thead><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in rows[0]) + "</tr></thead><tbody>"]
+           "<thead><tr>" + "".join(f"<th>{header_html(c)}</th>" for c in rows[0]) + "</tr></thead><tbody>"]
     out += ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows[1:]]
     out.append("</tbody></table>")
     return "\n".join(x for x in out if x)

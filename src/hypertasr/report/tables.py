@@ -93,10 +93,16 @@ def table_latex(t: Table) -> str:
     return "\n".join(out) + "\n"
 
 
+def header_html(text: str) -> str:
+    """A header cell's text as HTML, breakable after each underscore: task names such as
+    ``pull_cube_tool`` then wrap onto lines, so a wide table fits the page instead of scrolling."""
+    return html.escape(text).replace("_", "_<wbr>")
+
+
 def table_html(t: Table) -> str:
     n = len(t.header)
     out = [f'<table id="{t.name}">', f"<caption>{html.escape(t.caption)}</caption>",
-           "<thead><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in t.header) + "</tr></thead>", "<tbody>"]
+           "<thead><tr>" + "".join(f"<th>{header_html(h)}</th>" for h in t.header) + "</tr></thead>", "<tbody>"]
     for title, rows in t.groups:
         if title:
             out.append(f'<tr class="group"><td colspan="{n}">{html.escape(title)}</td></tr>')
