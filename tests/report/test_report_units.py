@@ -186,3 +186,20 @@ def test_rollout_strip_wraps_long_episodes(tmp_path):
     assert h_long == round(100 * (1.75 * rows + 0.4))
     assert h_short == round(100 * (1.75 * 2 + 0.4))  # one row each, the absent failure included
     assert w_short < w_long
+
+
+def test_folded_figures_open_under_their_summary(tmp_path):
+    """A figure with ``fold`` sits in a <details> block under its summary, on the page and in the
+    Markdown; one without stays a plain figure."""
+    from hypertasr.report.page import Figure, Section, render_html, render_markdown
+
+    png = tmp_path / "figures" / "a.png"
+    png.parent.mkdir()
+    png.write_bytes(b"\x89PNG\r\n\x1a\n")
+    sec = Section("s", "S", (), (Figure(png, "cap a", fold="pick_cube"), Figure(png, "cap b")))
+    page = render_html("t", (), "b", [sec])
+    assert page.count("<details>") == 1 and "<summary>pick_cube</summary><figure>" in page
+    assert page.count("<figure>") == 2
+    md = render_markdown("t", (), "b", [sec], tmp_path)
+    assert "<details><summary>pick_cube</summary>\n\n![cap a](figures/a.png)" in md
+    assert md.count("</details>") == 1 and "![cap b](figures/a.png)" in md

@@ -162,7 +162,7 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
             frames = {k: _load_frames(r.rollouts.get((s.rollout_variant, t, k))) for k in ("success", "failure")}
             written.append(F.rollout_strip(frames, t, s.rollout_variant, figs / f"rollout_{t}.png"))
             roll_figs.append(Figure(written[-1], f"{t}: RGB at the keyposes of one successful and one failed "
-                                    f"episode ({s.rollout_variant})."))
+                                    f"episode ({s.rollout_variant}).", fold=t))
 
     (out / "plots").mkdir(parents=True, exist_ok=True)
     (out / "plots" / "success.csv").write_text(_success_csv(r))
@@ -207,7 +207,9 @@ def build_report(r: Results, hyper: Mapping[str, Mapping[str, str]], s: ReportSe
             "the policy acts on (z*_t after HyperTASR, z_t for baselines); each map is scaled by its own 99th "
             "percentile.",), tuple(sal_figs)),
         Section("length", "Episode length (Table 11)", (), (t11,)),
-        Section("rollouts", "Rollouts", (), tuple(roll_figs)),
+        Section("rollouts", "Rollouts", ((f"One successful and one failed episode per task of {s.rollout_variant} "
+                                          "(params `report.rollout_variant`); open a task to see its strip."),)
+                if roll_figs else (), tuple(roll_figs)),
         Section("training", "Training curves", ("Also declared as DVC plots: `dvc plots show`.",),
                 (Figure(f_curves, "Total training loss against step."),)),
         Section("compute", "Compute cost (Table 8)", (

@@ -19,6 +19,9 @@ class Figure:
     path: Path
     """The PNG (absolute or relative to the cwd); linked relative to the reports/ folder."""
     caption: str
+    fold: str = ""
+    """When set, the figure sits folded under this one-line summary (a ``<details>`` block), so a
+    section of many large figures (one per task) reads as a list to open."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,8 @@ tr.group td{background:#eef3f8;font-style:italic;text-align:left;color:#0d2b4f}
 sub{color:var(--muted);font-size:75%} .note{color:var(--muted);font-size:12px;margin:2px 0 12px}
 figure{margin:12px 0} figure img{max-width:100%;border:1px solid var(--line);border-radius:4px}
 figcaption{color:var(--muted);font-size:13px}
+details{border-bottom:1px solid var(--line);padding:4px 0} details figure{margin:6px 0 10px}
+summary{cursor:pointer;color:var(--accent);font-weight:bold}
 code{background:#f1f3f5;padding:1px 4px;border-radius:3px;font-size:90%}
 header code{background:rgba(255,255,255,.18);color:#fff}
 #claims td:nth-child(2){text-align:left}
@@ -111,8 +116,9 @@ def render_html(title: str, subtitle: Sequence[str], banner: str, sections: Sequ
             if isinstance(it, Table):
                 out.append(_verdict_html(table_html(it)))
             elif isinstance(it, Figure):
-                out.append(f'<figure><img alt="{html.escape(it.caption)}" src="{_data_uri(it.path)}">'
-                           f"<figcaption>{_inline(it.caption)}</figcaption></figure>")
+                fig = (f'<figure><img alt="{html.escape(it.caption)}" src="{_data_uri(it.path)}">'
+                       f"<figcaption>{_inline(it.caption)}</figcaption></figure>")
+                out.append(f"<details><summary>{_inline(it.fold)}</summary>{fig}</details>" if it.fold else fig)
             else:
                 out.append(markdown_table_html(it))
         out.append("</section>")
@@ -136,7 +142,8 @@ def render_markdown(title: str, subtitle: Sequence[str], banner: str, sections: 
                 out += [table_markdown(it)]
             elif isinstance(it, Figure):
                 rel = Path(it.path).resolve().relative_to(Path(base).resolve()).as_posix()
-                out += [f"![{it.caption}]({rel})", "", f"*{it.caption}*", ""]
+                fig = [f"![{it.caption}]({rel})", "", f"*{it.caption}*", ""]
+                out += [f"<details><summary>{it.fold}</summary>", "", *fig, "</details>", ""] if it.fold else fig
             else:
                 out += [it.rstrip("\n"), ""]
     return "\n".join(out).rstrip("\n") + "\n"
