@@ -1,4 +1,4 @@
-"""`python -m hypertasr.bench [data|stages|solvers|models|eval|all]`.
+"""`python -m hypertasr.bench [data|stages|solvers|models|eval|env|all]`.
 
 It runs under the stage commands' pins (dvc.yaml `vars: pins`: thread counts, ISA caps,
 llvmpipe's vector width), as the stages do: started without them, it restarts itself with them."""
@@ -24,14 +24,16 @@ def _under_stage_pins() -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(prog="hypertasr.bench", description=__doc__)
-    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "eval", "all"],
+    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "eval", "env", "all"],
                    help="data: throughput and recording overhead; stages: timed dvc repro of the data "
                         "stages (toy and default) and the no-op repro; solvers: solver success over "
                         "50 seeds per task; models: seconds per 1k training steps, parameters and peak "
                         "memory of every trained variant at params.yaml's settings; eval: episodes/s of persistent "
                         "pools of 1 and 2 local workers and 2 Ray workers (a local 2-node cluster; under the "
                         "stage pins only) with a trained run (--run), the split of episode time, the default "
-                        "evaluation budget, and oracle planning+simulation vs the bare solver")
+                        "evaluation budget, and oracle planning+simulation vs the bare solver; env: the eval env's "
+                        "shortcuts against ManiSkill's own paths, side by side on the same episodes (oracle, or "
+                        "--run with --env-policy)")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats for medians (default 3; models: 5 timed rounds)")
     p.add_argument("--threads", type=int, default=None,
@@ -43,6 +45,9 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=None,
                    help="eval: episodes per task in a round (default: an eval stage's, eval seeds x "
                         "episodes_per_task)")
+    p.add_argument("--env-policy", action="store_true",
+                   help="env: run the trained --run's policy, not the oracle")
+    p.add_argument("--demos", type=int, default=4, help="env: demos (episodes) per task")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="models: override a params key for this benchmark only (repeatable), "
                         "e.g. --set model.voxel_size=20; the params file is not changed")
@@ -71,6 +76,11 @@ def main() -> None:
         eval_bench.bench_eval(repeats=args.repeats or 3, params_path=args.params, run=args.run,
                               episodes=args.episodes)
         eval_bench.bench_executor_vs_solver()
+    if args.what in ("env", "all"):
+        from hypertasr.bench import eval as eval_bench
+
+        eval_bench.bench_env_shortcuts(demos=args.demos, repeats=args.repeats or 3, params_path=args.params,
+                                       run=args.run if args.env_policy else None)
 
 
 if __name__ == "__main__":

@@ -193,3 +193,111 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
               f"solver on a rebuilt scene {median(reb):.3f} s/keypose | x{rr:.2f} | oracle {ok}/{len(ds)}")
     print(f"executor / solver per keypose: median x{median(ratios):.2f}, max x{max(ratios):.2f}; against the solver "
           f"on a rebuilt scene: median x{median(rebuilt):.2f}, max x{max(rebuilt):.2f} (target <= x2)")
+
+
+@contextlib.contextmanager
+def _maniskill_paths():
+    """The eval env as it was before its shortcuts: every control step through ManiSkill's
+    ``BaseEnv.step`` (info, observation and reward after the physics), every picture through
+    ``BaseEnv.get_obs`` (all sensors) and a second read for the segmentation, the obstacle
+    cloud's voxel filter by ``np.unique(axis=0)``, and no frozen heap for ManiSkill's per-reset
+    ``gc.collect``."""
+    import gc
+
+    import numpy as np
+
+    from hypertasr.eval import maniskill_env, runner
+
+    def full_step(self, arm_qpos):
+        grip = 1.0 if self._gripper_open else self.closed_command
+        self.env.step(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
+
+    def rows_unique(points, size):
+        _, first = np.unique(np.floor(points / size).astype(np.int64), axis=0, return_index=True)
+        return points[np.sort(first)]
+
+    def get_obs_picture(u, camera):
+        mode, u._obs_mode = u._obs_mode, "rgbd"
+        try:
+            obs = u.get_obs()
+        finally:
+            u._obs_mode = mode
+        cam = dict(obs["sensor_data"][camera])
+        cam["segmentation"] = u.scene.sensors[camera].get_obs(rgb=False, depth=False, position=False,
+                                                              segmentation=True)["segmentation"]
+        return cam, obs["sensor_param"][camera]
+
+    saved = (maniskill_env.ManiSkillEvalEnv._step, maniskill_env.first_per_voxel, maniskill_env.front_picture,
+             runner.gc)
+    maniskill_env.ManiSkillEvalEnv._step = full_step
+    maniskill_env.first_per_voxel = rows_unique
+    maniskill_env.front_picture = get_obs_picture
+    runner.gc = type("NoFreeze", (), {"freeze": staticmethod(lambda: None)})
+    gc.unfreeze()
+    try:
+        yield
+    finally:
+        (maniskill_env.ManiSkillEvalEnv._step, maniskill_env.first_per_voxel, maniskill_env.front_picture,
+         runner.gc) = saved
+
+
+def bench_env_shortcuts(demos: int = 4, repeats: int = 3, run: str | None = None,
+                        params_path: str = "params.yaml",
+                        tasks: tuple[str, ...] = ("pick_cube", "stack_cube", "place_sphere")) -> None:
+    """The eval env's shortcuts (``ManiSkillEvalEnv._step``, ``front_picture``, ``first_per_voxel``,
+    the worker's ``gc.freeze``) against ManiSkill's own paths, side by side in this process: the same episodes
+    (the oracle on the first ``demos`` demos of each task, or the trained ``run`` on their seeds),
+    one fresh worker per round, the two alternating ``repeats`` times.  It checks that both give
+    the same episode records and rollouts to the byte, and prints the medians of wall seconds per
+    episode and of each phase."""
+    from hypertasr.eval.records import EPISODE_COLUMNS, csv_text, episode_rows
+    from hypertasr.eval.runner import EpisodeSpec, Job, Worker
+
+    params = load_params(params_path)
+    ds = {t: load_demo_keyposes(Path("data/keyposes") / t, Path("data/demos") / t)[:demos] for t in tasks}
+    if run is None:
+        factory = OracleFactory.of(ds, params.keyposes.image_size)
+        jobs = oracle_jobs(ds, params.eval.max_keyposes)
+        what = f"the oracle on the first {demos} demos of {', '.join(tasks)}"
+    else:
+        if run not in params.train_runs.runs:
+            raise InputError(f"run '{run}' is not in train_runs.runs of {params_path}")
+        spec = params.train_runs.runs[run]
+        check_eval_inputs(params, Path("runs/train") / run, "data/language", "data/encoders", list(tasks))
+        factory = TrainedPolicyFactory(params, spec.variant, str(Path("runs/train") / run), "data/encoders",
+                                       "data/language")
+        jobs = [Job(t, 0, tuple(EpisodeSpec(i, int(d["seed"]), params.eval.max_keyposes)
+                                for i, d in enumerate(ds[t]))) for t in tasks]
+        what = f"{run} on the seeds of the first {demos} demos of {', '.join(tasks)}"
+    print(f"== eval env shortcuts vs ManiSkill's paths: {what}; a fresh worker per round, {repeats} alternating "
+          f"rounds each")
+    walls: dict[str, list[float]] = {"maniskill": [], "shortcuts": []}
+    phases: dict[str, dict[str, list[float]]] = {k: {p: [] for p in PHASE_ORDER} for k in walls}
+    out: dict[str, tuple] = {}
+    for _ in range(repeats):
+        for mode in walls:
+            with _maniskill_paths() if mode == "maniskill" else contextlib.nullcontext():
+                w = Worker(factory)
+                try:
+                    w.run(Job(tasks[0], 0, jobs[0].episodes[:1]))  # warm-up: the renderer's first picture
+                    t = time.perf_counter()
+                    res = [w.run(j) for j in jobs]
+                    wall = time.perf_counter() - t
+                finally:
+                    w.close()
+            eps = [r for jr in res for r in jr.results]
+            walls[mode].append(wall / len(eps))
+            for p in PHASE_ORDER:
+                phases[mode][p].append(sum(r.times[p] for r in eps) / len(eps))
+            rollouts = [(jr.first_success or jr.first_failure)[1] for jr in res]
+            out[mode] = (csv_text(EPISODE_COLUMNS, episode_rows(res, "bench", None)), rollouts)
+    same = out["maniskill"][0] == out["shortcuts"][0] and all(
+        a.frames.tobytes() == b.frames.tobytes() and a.keyposes.tobytes() == b.keyposes.tobytes()
+        for a, b in zip(out["maniskill"][1], out["shortcuts"][1], strict=True))
+    for mode in walls:
+        split = ", ".join(f"{p} {median(phases[mode][p]):.3f}" for p in PHASE_ORDER)
+        print(f"{mode:10s} {median(walls[mode]):.3f} s/episode ({fmt(walls[mode])}); medians per episode: {split} s")
+    print(f"shortcuts: x{median(walls['maniskill']) / median(walls['shortcuts']):.2f} the episodes per second of "
+          f"ManiSkill's paths; episode records and rollouts {'identical' if same else 'DIFFERENT'}")
+    if not same:
+        raise RuntimeError("the eval env's shortcuts changed an episode: see the records above")

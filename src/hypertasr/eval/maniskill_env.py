@@ -29,8 +29,10 @@ holds still for ``settle_steps`` before success is checked.  "Closed" is the
 task's demonstrator command (``DEMO_CLOSED_COMMAND``, -1 unless noted).
 
 Stepping never renders (the env's obs mode is switched to "none"; rendering
-every control step costs about 0.2 s at 128 px); ``observe`` renders through
-ManiSkill's own ``get_obs``, the path the keypose stage's samples come from.
+every control step costs about 0.2 s at 128 px), and a control step skips what
+``BaseEnv.step`` computes after the physics (``_step``).  ``observe`` takes the
+front camera's picture as ManiSkill's own ``get_obs`` does, the path the keypose
+stage's samples come from, for that camera alone (``front_picture``).
 
 Determinism: mplib 0.1.1 draws IK restarts and invalid-start perturbations
 from libc ``rand()`` and RRTConnect / path simplification from OMPL's global
@@ -70,6 +72,8 @@ GRIPPER_BOXES = (
     ((-0.011, -0.066, -0.045), (0.011, 0.066, 0.009)),  # fingers, open
     ((-0.032, -0.104, -0.129), (0.032, 0.104, -0.037)),  # hand
 )
+
+
 
 
 @dataclass(frozen=True)
@@ -172,6 +176,43 @@ def in_gripper(points: np.ndarray, pose7: np.ndarray, margin: float) -> np.ndarr
     return out
 
 
+_VOXEL_OFFSET = 1 << 20
+"""Offset that makes a voxel index non-negative in its 21 bits (``first_per_voxel``)."""
+
+
+def first_per_voxel(points: np.ndarray, size: float) -> np.ndarray:
+    """The first of the (N, 3) ``points`` in each voxel of edge ``size``, in their order.
+
+    The voxel's three indices are packed into one int64 (21 bits each): a 1-D unique is about
+    5x faster than ``np.unique(axis=0)`` on the rows and keeps the same first point of every
+    voxel (both sort stably)."""
+    key = np.floor(points / size).astype(np.int64) + _VOXEL_OFFSET
+    if len(key) and (key.min() < 0 or key.max() >= 2 * _VOXEL_OFFSET):
+        raise ValueError(f"points beyond +-{_VOXEL_OFFSET * size:.0f} m of the origin")
+    packed = (key[:, 0] << 42) | (key[:, 1] << 21) | key[:, 2]
+    _, first = np.unique(packed, return_index=True)
+    return points[np.sort(first)]
+
+
+def front_picture(u, camera: str) -> tuple[dict, dict]:
+    """One picture of ``camera`` alone: its RGB, depth and segmentation textures (ManiSkill's
+    texture transforms) and its parameters, as ``BaseEnv.get_obs`` gives them in "rgbd" mode.
+
+    It is ``BaseEnv._get_obs_sensor_data`` for one sensor: hide the task's hidden objects, update
+    the render (sensor poses included), take the picture, read the textures.  ``get_obs`` also
+    renders every other sensor, and the ``panda_wristcam`` robot of stack_cube and stack_pyramid
+    carries a hand camera nothing reads; it evaluates the task, too.  Depth and segmentation
+    come from one read of the same texture (``tests/eval/test_maniskill_env.py`` compares the
+    arrays with ``get_obs``'s to the bit)."""
+    for obj in u._hidden_objects:
+        obj.hide_visual()
+    u.scene.update_render(update_sensors=True, update_human_render_cameras=False)
+    sensor = u.scene.sensors[camera]
+    sensor.capture()
+    return (sensor.get_obs(rgb=True, depth=True, position=False, segmentation=True),
+            sensor.get_params())
+
+
 # -------------------------------------------------------------- environment
 class ManiSkillEvalEnv:
     """``interface.EvalEnv`` on one suite task."""
@@ -192,10 +233,9 @@ class ManiSkillEvalEnv:
         self.env = make_env(task, render=True, image_size=image_size, max_steps=max_steps)
         self.u = self.env.unwrapped
         self._camera_name = FRONT_CAMERA
-        self._render_obs_mode = self.u._obs_mode
         # Stepping must not render: with obs_mode 'rgbd' every env.step renders the camera
         # (about 0.2 s at 128 px on the CPU renderer); observe() renders on demand instead,
-        # through the same get_obs path the keypose stage renders its samples with.
+        # as the get_obs path the keypose stage renders its samples with does.
         self.u._obs_mode = "none"
         self.u._reward_mode = "none"
         self._times = {"render": 0.0, "planning": 0.0, "simulation": 0.0}
@@ -245,16 +285,8 @@ class ManiSkillEvalEnv:
     def observe(self) -> Observation:
         t = time.perf_counter()
         u = self.u
-        u._obs_mode = self._render_obs_mode
-        try:
-            obs = u.get_obs()
-        finally:
-            u._obs_mode = "none"
-        cam = obs["sensor_data"][self._camera_name]
-        par = obs["sensor_param"][self._camera_name]
-        # Segmentation comes from the picture get_obs just took (no second render).
-        seg = u.scene.sensors[self._camera_name].get_obs(rgb=False, depth=False, position=False,
-                                                          segmentation=True)["segmentation"]
+        cam, par = front_picture(u, self._camera_name)
+        seg = cam["segmentation"]
         ext = np.eye(4, dtype=np.float32)
         ext[:3] = par["extrinsic_cv"][0].numpy()
         intr = par["intrinsic_cv"][0].numpy().astype(np.float32)
@@ -343,8 +375,16 @@ class ManiSkillEvalEnv:
         return int(self.u.elapsed_steps[0])
 
     def _step(self, arm_qpos: np.ndarray) -> None:
+        """One control step: ManiSkill's ``BaseEnv.step`` without what it computes after the
+        physics (``get_info``'s ``evaluate``, an empty observation, a "none" reward, the
+        wrappers' truncation at ``max_steps``), none of which this env reads between keyposes:
+        :meth:`success` evaluates once per keypose.  ``evaluate`` costs about as much as the
+        physics and the controller together (about 0.5 ms each per step), and a suite task's
+        ``evaluate`` only reads state, so the trajectory is the same to the bit
+        (``tests/eval/test_maniskill_env.py`` steps both ways from one state)."""
         grip = 1.0 if self._gripper_open else self.closed_command
-        self.env.step(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
+        self.u._step_action(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
+        self.u._elapsed_steps += 1
 
     def _scene_cloud(self, points: np.ndarray, valid: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """(N, 3) obstacle points: valid pixels that are not the robot, not below the table top
@@ -356,9 +396,7 @@ class ManiSkillEvalEnv:
             pts[:, 2] < base[2] + 0.02)
         pts = pts[(pts[:, 2] > -0.01) & ~near_base]
         # One point per voxel of the octree resolution: fewer points, the same obstacle.
-        key = np.floor(pts / self.motion.point_radius).astype(np.int64)
-        _, first = np.unique(key, axis=0, return_index=True)
-        return pts[np.sort(first)]
+        return first_per_voxel(pts, self.motion.point_radius)
 
     def _plan(self, goal: np.ndarray, here: np.ndarray, ignore_collision: bool):
         """(plan or None, planner name, failure reason, planner status)."""

@@ -21,6 +21,7 @@ shows); the caller picks the first of each over a task's jobs.
 
 from __future__ import annotations
 
+import gc
 import logging
 import time
 from collections.abc import Iterator, Sequence
@@ -121,6 +122,12 @@ class Worker:
     def run(self, job: Job) -> JobResult:
         if job.task not in self.envs:
             self.envs[job.task] = self.factory.make_env(job.task)
+            # What is alive now (modules, the simulator, the policy once loaded) lives as long as
+            # this worker.  ManiSkill's reconfigure, on every reset (each episode rebuilds its
+            # scene), runs a full gc.collect() that would walk all of it, about half of a
+            # reset's time; frozen, a collection walks only what came after.  The cost: the
+            # scene this env was built with, and any cycle already garbage, are never freed.
+            gc.freeze()
         env, self.task = self.envs[job.task], job.task
         out = JobResult(job=job, results=[])
         for i, ep in enumerate(job.episodes):
