@@ -8,13 +8,8 @@ import numpy as np
 import pytest
 
 
-def _reference_voxel_filter(pts: np.ndarray, radius: float) -> np.ndarray:
-    key = np.floor(pts / radius).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
-    return pts[np.sort(first)]
-
-
 def test_the_packed_voxel_key_keeps_the_first_point_of_every_voxel():
+    from hypertasr.bench.eval import maniskill_voxel_filter
     from hypertasr.eval.maniskill_env import first_per_voxel
 
     rng = np.random.default_rng(0)
@@ -26,7 +21,7 @@ def test_the_packed_voxel_key_keeps_the_first_point_of_every_voxel():
         rng.uniform(-0.01, 0.01, (2000, 3)),
     ])
     pts = pts[rng.permutation(len(pts))]
-    want = _reference_voxel_filter(pts, 0.005)
+    want = maniskill_voxel_filter(pts, 0.005)
     assert len(want) < len(pts) - 1500  # the filter does drop points here
     np.testing.assert_array_equal(first_per_voxel(pts, 0.005), want)
     with pytest.raises(ValueError, match="beyond"):
@@ -64,6 +59,7 @@ def test_a_control_step_moves_the_scene_as_maniskills_own_step():
 @pytest.mark.sim
 @pytest.mark.parametrize("task", ["stack_cube", "pick_cube"])  # with and without a hand camera
 def test_the_front_picture_is_get_obs_front_camera(task):
+    from hypertasr.bench.eval import maniskill_front_picture
     from hypertasr.eval.maniskill_env import ManiSkillEvalEnv, front_picture
 
     env = ManiSkillEvalEnv(task, image_size=64)
@@ -72,21 +68,12 @@ def test_the_front_picture_is_get_obs_front_camera(task):
         q = env._qpos()[:7] + 0.05
         for _ in range(5):
             env._step(q)  # a state that is not the reset's, mounted cameras moved
-        u = env.u
-        u._obs_mode = "rgbd"
-        try:
-            obs = u.get_obs()
-        finally:
-            u._obs_mode = "none"
-        ref = obs["sensor_data"]["front"]
-        ref_seg = u.scene.sensors["front"].get_obs(rgb=False, depth=False, position=False,
-                                                   segmentation=True)["segmentation"]
-        cam, par = front_picture(u, "front")
-        for k in ("rgb", "depth"):
+        ref, ref_par = maniskill_front_picture(env.u, "front")  # get_obs: every sensor
+        cam, par = front_picture(env.u, "front")
+        for k in ("rgb", "depth", "segmentation"):
             np.testing.assert_array_equal(cam[k].numpy(), ref[k].numpy())
-        np.testing.assert_array_equal(cam["segmentation"].numpy(), ref_seg.numpy())
-        assert len(np.unique(ref_seg.numpy())) > 3  # robot, table, objects
+        assert len(np.unique(ref["segmentation"].numpy())) > 3  # robot, table, objects
         for k in ("extrinsic_cv", "intrinsic_cv"):
-            np.testing.assert_array_equal(par[k].numpy(), obs["sensor_param"]["front"][k].numpy())
+            np.testing.assert_array_equal(par[k].numpy(), ref_par[k].numpy())
     finally:
         env.close()

@@ -195,13 +195,35 @@ def bench_executor_vs_solver(demos: int = 3, repeats: int = 3, tasks: tuple[str,
           f"on a rebuilt scene: median x{median(rebuilt):.2f}, max x{max(rebuilt):.2f} (target <= x2)")
 
 
+def maniskill_voxel_filter(points, size: float):
+    """The obstacle cloud's voxel filter before ``first_per_voxel``: ``np.unique(axis=0)`` on the
+    rows of voxel indices, keeping the first point of each voxel in order."""
+    import numpy as np
+
+    _, first = np.unique(np.floor(points / size).astype(np.int64), axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
+def maniskill_front_picture(u, camera: str) -> tuple[dict, dict]:
+    """``camera``'s picture before ``front_picture``: through ``BaseEnv.get_obs`` in "rgbd" mode
+    (every sensor rendered), with a second read of the texture for the segmentation."""
+    mode, u._obs_mode = u._obs_mode, "rgbd"
+    try:
+        obs = u.get_obs()
+    finally:
+        u._obs_mode = mode
+    cam = dict(obs["sensor_data"][camera])
+    cam["segmentation"] = u.scene.sensors[camera].get_obs(rgb=False, depth=False, position=False,
+                                                          segmentation=True)["segmentation"]
+    return cam, obs["sensor_param"][camera]
+
+
 @contextlib.contextmanager
 def _maniskill_paths():
     """The eval env as it was before its shortcuts: every control step through ManiSkill's
     ``BaseEnv.step`` (info, observation and reward after the physics), every picture through
-    ``BaseEnv.get_obs`` (all sensors) and a second read for the segmentation, the obstacle
-    cloud's voxel filter by ``np.unique(axis=0)``, and no frozen heap for ManiSkill's per-reset
-    ``gc.collect``."""
+    ``maniskill_front_picture``, the obstacle cloud's voxel filter by ``maniskill_voxel_filter``,
+    and no frozen heap for ManiSkill's per-reset ``gc.collect``."""
     import gc
 
     import numpy as np
@@ -212,26 +234,11 @@ def _maniskill_paths():
         grip = 1.0 if self._gripper_open else self.closed_command
         self.env.step(np.hstack([np.asarray(arm_qpos, dtype=np.float64)[:7], grip]))
 
-    def rows_unique(points, size):
-        _, first = np.unique(np.floor(points / size).astype(np.int64), axis=0, return_index=True)
-        return points[np.sort(first)]
-
-    def get_obs_picture(u, camera):
-        mode, u._obs_mode = u._obs_mode, "rgbd"
-        try:
-            obs = u.get_obs()
-        finally:
-            u._obs_mode = mode
-        cam = dict(obs["sensor_data"][camera])
-        cam["segmentation"] = u.scene.sensors[camera].get_obs(rgb=False, depth=False, position=False,
-                                                              segmentation=True)["segmentation"]
-        return cam, obs["sensor_param"][camera]
-
     saved = (maniskill_env.ManiSkillEvalEnv._step, maniskill_env.first_per_voxel, maniskill_env.front_picture,
              runner.gc)
     maniskill_env.ManiSkillEvalEnv._step = full_step
-    maniskill_env.first_per_voxel = rows_unique
-    maniskill_env.front_picture = get_obs_picture
+    maniskill_env.first_per_voxel = maniskill_voxel_filter
+    maniskill_env.front_picture = maniskill_front_picture
     runner.gc = type("NoFreeze", (), {"freeze": staticmethod(lambda: None)})
     gc.unfreeze()
     try:

@@ -74,8 +74,6 @@ GRIPPER_BOXES = (
 )
 
 
-
-
 @dataclass(frozen=True)
 class MotionParams:
     planner: str = "screw_then_rrt"
@@ -184,7 +182,7 @@ def first_per_voxel(points: np.ndarray, size: float) -> np.ndarray:
     """The first of the (N, 3) ``points`` in each voxel of edge ``size``, in their order.
 
     The voxel's three indices are packed into one int64 (21 bits each): a 1-D unique is about
-    5x faster than ``np.unique(axis=0)`` on the rows and keeps the same first point of every
+    4x faster than ``np.unique(axis=0)`` on the rows and keeps the same first point of every
     voxel (both sort stably)."""
     key = np.floor(points / size).astype(np.int64) + _VOXEL_OFFSET
     if len(key) and (key.min() < 0 or key.max() >= 2 * _VOXEL_OFFSET):
