@@ -59,6 +59,8 @@ stages:
         - src/hypertasr/pipeline/keyposes.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/brdf_lut.py
+        - src/hypertasr/sim/brdf_lut_512.npz
         - src/hypertasr/sim/colors.py
         - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py
@@ -121,6 +123,8 @@ stages:
         - src/hypertasr/pipeline/keyposes.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/brdf_lut.py
+        - src/hypertasr/sim/brdf_lut_512.npz
         - src/hypertasr/sim/colors.py
         - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py
@@ -367,6 +371,8 @@ stages:
       - src/hypertasr/pipeline/oracle.py
       - src/hypertasr/sim/__init__.py
       - src/hypertasr/sim/base.py
+      - src/hypertasr/sim/brdf_lut.py
+      - src/hypertasr/sim/brdf_lut_512.npz
       - src/hypertasr/sim/colors.py
       - src/hypertasr/sim/make.py
       - src/hypertasr/sim/registry.py
@@ -429,6 +435,8 @@ stages:
         - src/hypertasr/pipeline/eval.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/brdf_lut.py
+        - src/hypertasr/sim/brdf_lut_512.npz
         - src/hypertasr/sim/colors.py
         - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py
@@ -496,6 +504,8 @@ stages:
         - src/hypertasr/seeding.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/brdf_lut.py
+        - src/hypertasr/sim/brdf_lut_512.npz
         - src/hypertasr/sim/colors.py
         - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py
@@ -599,6 +609,8 @@ stages:
         - src/hypertasr/pipeline/saliency.py
         - src/hypertasr/sim/__init__.py
         - src/hypertasr/sim/base.py
+        - src/hypertasr/sim/brdf_lut.py
+        - src/hypertasr/sim/brdf_lut_512.npz
         - src/hypertasr/sim/colors.py
         - src/hypertasr/sim/make.py
         - src/hypertasr/sim/registry.py

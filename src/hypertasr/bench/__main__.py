@@ -1,4 +1,4 @@
-"""`python -m hypertasr.bench [data|stages|solvers|models|eval|env|all]`.
+"""`python -m hypertasr.bench [data|stages|solvers|models|eval|env|render|all]`.
 
 It runs under the stage commands' pins (dvc.yaml `vars: pins`: thread counts, ISA caps,
 llvmpipe's vector width), as the stages do: started without them, it restarts itself with them."""
@@ -24,7 +24,7 @@ def _under_stage_pins() -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(prog="hypertasr.bench", description=__doc__)
-    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "eval", "env", "all"],
+    p.add_argument("what", nargs="?", default="data", choices=["data", "stages", "solvers", "models", "eval", "env", "render", "all"],
                    help="data: throughput and recording overhead; stages: timed dvc repro of the data "
                         "stages (toy and default) and the no-op repro; solvers: solver success over "
                         "50 seeds per task; models: seconds per 1k training steps, parameters and peak "
@@ -33,7 +33,8 @@ def main() -> None:
                         "stage pins only) with a trained run (--run), the split of episode time, the default "
                         "evaluation budget, and oracle planning+simulation vs the bare solver; env: the eval env's "
                         "shortcuts against ManiSkill's own paths, side by side on the same episodes (oracle, or "
-                        "--run with --env-policy)")
+                        "--run with --env-policy); render: a rendering process's start with the stored BRDF table "
+                        "and with the one svulkan2 generates, in fresh processes")
     p.add_argument("--repeats", type=int, default=None,
                    help="repeats for medians (default 3; models: 5 timed rounds)")
     p.add_argument("--threads", type=int, default=None,
@@ -81,6 +82,10 @@ def main() -> None:
 
         eval_bench.bench_env_shortcuts(demos=args.demos, repeats=args.repeats or 3, params_path=args.params,
                                        run=args.run if args.env_policy else None)
+    if args.what in ("render", "all"):
+        from hypertasr.bench import render
+
+        render.bench_first_picture(repeats=args.repeats or 3)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ from mani_skill.utils import sapien_utils
 from mani_skill.utils.building import actors
 from mani_skill.utils.structs.pose import Pose
 
+from hypertasr.sim.brdf_lut import install_brdf_lut
 from hypertasr.sim.colors import PALETTE, set_actor_color
 
 FRONT_CAMERA = "front"
@@ -76,6 +77,12 @@ class SuiteTask:
     def _default_sensor_configs(self):
         pose = sapien_utils.look_at(eye=FRONT_EYE, target=FRONT_TARGET)
         return [CameraConfig(FRONT_CAMERA, pose, self.image_size, self.image_size, FRONT_FOV, 0.01, 10)]
+
+    def _setup_sensors(self, options: dict):
+        """ManiSkill's sensors, each given the stored BRDF table (``hypertasr.sim.brdf_lut``): the
+        process's first picture then skips svulkan2's 7-18 s table computation."""
+        super()._setup_sensors(options)
+        install_brdf_lut([*self.scene.sensors.values(), *self.scene.human_render_cameras.values()])
 
     # ------------------------------------------------------------ lifecycle
     @property
