@@ -12,6 +12,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from hypertasr.sim import brdf_lut
 from hypertasr.sim.brdf_lut import BRDF_LUT_FILE, LUT_SIZE, load_brdf_lut
 
 pytestmark = pytest.mark.sim
@@ -97,6 +98,29 @@ def test_load_rejects_a_wrong_table(tmp_path):
     np.savez_compressed(bad, lut=np.zeros((LUT_SIZE, LUT_SIZE, 2), np.float32))
     with pytest.raises(ValueError, match="float16"):
         load_brdf_lut(bad)
+
+
+class _Refusing:
+    """A ManiSkill camera stand-in whose one render camera refuses every texture."""
+
+    def __init__(self):
+        self.calls = 0
+        self.camera = self
+        self._render_cameras = [self]
+
+    def set_texture(self, name, texture):
+        self.calls += 1
+        raise RuntimeError("not on this backend")
+
+
+def test_a_refused_table_is_logged_once_and_not_offered_again(monkeypatch, caplog):
+    monkeypatch.setattr(brdf_lut, "_refused", False)
+    monkeypatch.setattr(brdf_lut, "brdf_lut_texture", lambda: object())
+    cam = _Refusing()
+    brdf_lut.install_brdf_lut([cam])
+    brdf_lut.install_brdf_lut([cam])
+    assert cam.calls == 1
+    assert [r.levelname for r in caplog.records] == ["WARNING"] and "refused" in caplog.text
 
 
 def test_stored_table_is_sapiens_own():

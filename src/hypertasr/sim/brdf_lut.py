@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import logging
 import shutil
 import tempfile
 from pathlib import Path
@@ -26,6 +27,10 @@ import numpy as np
 
 __all__ = ["BRDF_LUT_FILE", "LUT_SIZE", "brdf_lut_texture", "default_lut_from_sapien", "install_brdf_lut",
            "load_brdf_lut"]
+
+log = logging.getLogger(__name__)
+_refused = False
+"""Set when a render backend refused the table: it is not offered again in this process."""
 
 BRDF_LUT_FILE = Path(__file__).with_name("brdf_lut_512.npz")
 LUT_SIZE = 512
@@ -57,10 +62,21 @@ def brdf_lut_texture():
 
 
 def install_brdf_lut(cameras) -> None:
-    """Bind the table to each of ``cameras`` (ManiSkill ``Camera`` sensors) as "BRDFLUT"."""
-    for camera in cameras:
-        for render_camera in camera.camera._render_cameras:
-            render_camera.set_texture("BRDFLUT", brdf_lut_texture())
+    """Bind the table to each of ``cameras`` (ManiSkill ``Camera`` sensors) as "BRDFLUT".
+
+    The table only saves time.  A render backend that refuses it (only llvmpipe is tested) keeps
+    the table svulkan2 computes itself; the refusal is logged once and the table not offered again."""
+    global _refused
+    if _refused:
+        return
+    try:
+        for camera in cameras:
+            for render_camera in camera.camera._render_cameras:
+                render_camera.set_texture("BRDFLUT", brdf_lut_texture())
+    except (RuntimeError, TypeError) as e:
+        _refused = True
+        log.warning("the stored BRDF table was refused (%s); svulkan2 will compute its own", e)
+
 
 
 def default_lut_from_sapien() -> np.ndarray:
