@@ -34,7 +34,7 @@ from hypertasr.data.keyframes import discover_keyframes, match_keyframes
 from hypertasr.data.trajectories import read_episodes
 from hypertasr.geometry import depth_to_world, quat_canonical
 from hypertasr.io import read_json, write_json
-from hypertasr.sim.base import FRONT_CAMERA
+from hypertasr.sim.base import FRONT_CAMERA, front_picture
 from hypertasr.sim.make import make_env
 
 log = logging.getLogger(__name__)
@@ -70,9 +70,8 @@ class FrameRenderer:
     def render(self, state: dict) -> dict[str, np.ndarray]:
         u = self.env.unwrapped
         u.set_state_dict(state)
-        obs = u.get_obs()
-        cam = obs["sensor_data"][FRONT_CAMERA]
-        par = obs["sensor_param"][FRONT_CAMERA]
+        # the front camera alone: get_obs also renders the hand camera of the panda_wristcam tasks
+        cam, par = front_picture(u, FRONT_CAMERA)
         tcp = u.agent.tcp.pose
         ext = np.eye(4, dtype=np.float32)
         ext[:3] = par["extrinsic_cv"][0].numpy()

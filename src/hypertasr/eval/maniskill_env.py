@@ -193,22 +193,11 @@ def first_per_voxel(points: np.ndarray, size: float) -> np.ndarray:
 
 
 def front_picture(u, camera: str) -> tuple[dict, dict]:
-    """One picture of ``camera`` alone: its RGB, depth and segmentation textures (ManiSkill's
-    texture transforms) and its parameters, as ``BaseEnv.get_obs`` gives them in "rgbd" mode.
+    """``hypertasr.sim.base.front_picture``: ``camera``'s picture alone, as ``get_obs`` gives it.
+    Imported on first use, as the simulator is (see ``ManiSkillEvalEnv.__init__``)."""
+    from hypertasr.sim.base import front_picture as picture
 
-    It is ``BaseEnv._get_obs_sensor_data`` for one sensor: hide the task's hidden objects, update
-    the render (sensor poses included), take the picture, read the textures.  ``get_obs`` also
-    renders every other sensor, and the ``panda_wristcam`` robot of stack_cube and stack_pyramid
-    carries a hand camera nothing reads; it evaluates the task, too.  Depth and segmentation
-    come from one read of the same texture (``tests/eval/test_maniskill_env.py`` compares the
-    arrays with ``get_obs``'s to the bit)."""
-    for obj in u._hidden_objects:
-        obj.hide_visual()
-    u.scene.update_render(update_sensors=True, update_human_render_cameras=False)
-    sensor = u.scene.sensors[camera]
-    sensor.capture()
-    return (sensor.get_obs(rgb=True, depth=True, position=False, segmentation=True),
-            sensor.get_params())
+    return picture(u, camera)
 
 
 # -------------------------------------------------------------- environment

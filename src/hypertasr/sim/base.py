@@ -34,6 +34,26 @@ FRONT_TARGET = (-0.12, 0.0, 0.02)
 FRONT_FOV = 1.0  # radians
 
 
+def front_picture(u, camera: str) -> tuple[dict, dict]:
+    """One picture of ``camera`` alone: its RGB, depth and segmentation textures (ManiSkill's
+    texture transforms) and its parameters, as ``BaseEnv.get_obs`` gives them in "rgbd" mode.
+
+    It is ``BaseEnv._get_obs_sensor_data`` for one sensor: hide the task's hidden objects, update
+    the render (sensor poses included), take the picture, read the textures.  ``get_obs`` also
+    renders every other sensor, and the ``panda_wristcam`` robot of stack_cube and stack_pyramid
+    carries a hand camera nothing reads; it evaluates the task, too.  Depth and segmentation
+    come from one read of the same texture (``tests/eval/test_maniskill_env.py`` compares the
+    arrays with ``get_obs``'s to the bit).  The eval env and the keypose stages read their frames
+    through it."""
+    for obj in u._hidden_objects:
+        obj.hide_visual()
+    u.scene.update_render(update_sensors=True, update_human_render_cameras=False)
+    sensor = u.scene.sensors[camera]
+    sensor.capture()
+    return (sensor.get_obs(rgb=True, depth=True, position=False, segmentation=True),
+            sensor.get_params())
+
+
 @dataclass(frozen=True)
 class Variation:
     """One variation of a task: its attributes and the instruction that names them."""
