@@ -57,7 +57,7 @@ _SUITE = textwrap.dedent("""
     import hypertasr.sim.base as base
     if sys.argv[1] == "sapien":
         base.install_brdf_lut = lambda cameras: None
-    from hypertasr.eval.maniskill_env import front_picture
+    from hypertasr.sim.base import front_picture
     from hypertasr.sim.make import make_env
     h = hashlib.md5()
     for task in ("stack_cube", "place_sphere", "pull_cube_tool"):
