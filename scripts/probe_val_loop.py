@@ -10,8 +10,9 @@ episodes as asked on seeds no demo and no eval uses, and reports:
   replication, as in the report's claims);
 - per arm against the first arm: the Welch interval over runs, and the paired interval over
   episodes. An episode is (task, seed); every run plays the same ones, so each arm's success rate
-  on an episode (the mean over its runs) pairs with the first arm's. The paired interval leaves
-  out the training-seed variance that the Welch one carries.
+  on an episode (the mean over its runs) pairs with the first arm's. The two answer different
+  questions: the Welch interval is over training seeds on this fixed set of episodes, the paired
+  one over episodes for these runs (with many runs per arm it narrows to the episodes' share).
 
 Seeds: episode ``e`` of every task is the environment seed ``val.seed_start + 1000 + e``. The
 validation demos use ``[val.seed_start, val.seed_start + demos.max_attempts)``, the training demos
