@@ -101,16 +101,21 @@ def episode_matrix(results: dict, tasks: Sequence[str]) -> np.ndarray:
     return np.concatenate([np.asarray(results[t]["success"], dtype=float) for t in tasks])
 
 
+def run_rates(runs: Sequence[np.ndarray]) -> np.ndarray:
+    """Each run's success rate in points."""
+    return np.array([r.mean() * 100 for r in runs])
+
+
 def arm_summary(runs: Sequence[np.ndarray]) -> dict:
     """Mean success over the runs of an arm (in points), and the t half-width over runs."""
-    rates = np.array([r.mean() * 100 for r in runs])
+    rates = run_rates(runs)
     return {"n": len(rates), "mean": float(rates.mean()), "half_width": mean_halfwidth(rates),
             "runs": [float(x) for x in rates]}
 
 
 def compare(arm: Sequence[np.ndarray], base: Sequence[np.ndarray]) -> dict:
     """arm - base in points: Welch over runs, and paired over episodes (each arm's mean per episode)."""
-    ra, rb = (np.array([r.mean() * 100 for r in runs]) for runs in (arm, base))
+    ra, rb = run_rates(arm), run_rates(base)
     welch = t_halfwidth(ra.var(ddof=1) if len(ra) > 1 else math.nan, len(ra),
                         rb.var(ddof=1) if len(rb) > 1 else math.nan, len(rb))
     d = (np.mean(arm, axis=0) - np.mean(base, axis=0)) * 100
