@@ -19,16 +19,20 @@ validation demos use ``[val.seed_start, val.seed_start + demos.max_attempts)``, 
 their own range and the evaluation seeds stay below 1e6, so the probe replays none of them.
 
 A run is a ``train_runs.runs`` name, read from ``<--runs-root>/<run>``, or ``VARIANT:DIR`` for a
-development run outside DVC. With ``--out``, per-episode results are written as JSON; runs already
+development run outside DVC. A suffix ``@N`` plays a point-cloud run with N DDIM sampling steps
+instead of ``model.sampling_steps`` (the trained weights are the same; only ``predict`` changes), so
+the cost and effect of fewer steps can be measured without retraining: ``3dda-0@2``. With ``--out``, per-episode results are written as JSON; runs already
 in that file are not played again (delete it after retraining a run).
 
     python scripts/probe_val_loop.py --episodes 15 --arm base=3dda-0,3dda-1 \\
         --arm new=3dda:/tmp/dev/a/train,3dda:/tmp/dev/b/train --out /tmp/val_loop.json
+    python scripts/probe_val_loop.py --arm steps10=3dda-0,3dda-1 --arm steps2=3dda-0@2,3dda-1@2
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from collections import Counter
@@ -55,6 +59,8 @@ class RunSpec:
     label: str
     variant: str
     run_dir: str
+    sampling_steps: int | None = None
+    """DDIM steps for ``predict`` (``@N``); None keeps ``model.sampling_steps``."""
 
 
 def loop_seeds(params: Params, episodes: int) -> list[int]:
@@ -71,15 +77,34 @@ def loop_seeds(params: Params, episodes: int) -> list[int]:
 
 
 def parse_run(params: Params, text: str, runs_root: str) -> RunSpec:
-    """``<run>`` of train_runs.runs, or ``VARIANT:DIR``; an unknown name or variant is a ValueError."""
+    """``<run>`` of train_runs.runs, or ``VARIANT:DIR``, either with an optional ``@N`` (DDIM steps);
+    an unknown name or variant, or steps the run cannot take, is a ValueError."""
+    label, steps = text, None
+    if "@" in text and "/" not in text.rpartition("@")[2]:  # a folder may hold "@"; a step count no "/"
+        text, _, n = text.rpartition("@")
+        if not n.isdigit() or not 1 <= int(n) <= params.model.diffusion_timesteps:
+            raise ValueError(f"{label!r}: @N must be DDIM steps in [1, {params.model.diffusion_timesteps}] "
+                             f"(model.diffusion_timesteps)")
+        steps = int(n)
     if ":" in text:
         variant, run_dir = text.split(":", 1)
         get_variant(variant)  # raises, naming the known variants
-        return RunSpec(text, variant, run_dir)
-    if text not in params.train_runs.runs:
+    elif text in params.train_runs.runs:
+        variant, run_dir = params.train_runs.runs[text].variant, f"{runs_root}/{text}"
+    else:
         raise ValueError(f"unknown run {text!r}; train_runs.runs has: {', '.join(params.train_runs.runs)}, "
                          f"or give VARIANT:DIR")
-    return RunSpec(text, params.train_runs.runs[text].variant, f"{runs_root}/{text}")
+    if steps is not None and get_variant(variant).paradigm != "pointcloud":
+        raise ValueError(f"{label!r}: @N sets DDIM steps, and {variant} (the {get_variant(variant).paradigm} "
+                         f"paradigm) samples no diffusion")
+    return RunSpec(label, variant, run_dir, steps)
+
+
+def with_steps(params: Params, run: RunSpec) -> Params:
+    """``params`` with the run's DDIM steps, if it sets them."""
+    if run.sampling_steps is None:
+        return params
+    return dataclasses.replace(params, model=dataclasses.replace(params.model, sampling_steps=run.sampling_steps))
 
 
 def play(params: Params, run: RunSpec, seeds: Sequence[int], workers: int) -> dict:
@@ -88,11 +113,14 @@ def play(params: Params, run: RunSpec, seeds: Sequence[int], workers: int) -> di
     jobs = [Job(task=t, block=0, episodes=tuple(EpisodeSpec(e, s, params.eval.max_keyposes)
                                                 for e, s in enumerate(seeds)))
             for t in params.tasks]
-    factory = TrainedPolicyFactory(params, run.variant, run.run_dir, "data/encoders", "data/language")
+    factory = TrainedPolicyFactory(with_steps(params, run), run.variant, run.run_dir, "data/encoders",
+                                   "data/language")
     out = {}
     for jr in run_jobs(jobs, factory, workers, params.eval.backend):
         out[jr.job.task] = {"success": [int(r.success) for r in jr.results],
-                            "reasons": [r.failure_reason or "success" for r in jr.results]}
+                            "reasons": [r.failure_reason or "success" for r in jr.results],
+                            "policy_s": round(sum(r.times.get("policy", 0.0) for r in jr.results), 3),
+                            "keyposes": sum(r.keyposes_used for r in jr.results)}
     return out
 
 
@@ -163,7 +191,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         for run, m in zip(runs, mats[name], strict=True):
             per_task = {t: sum(played[run.label][t]["success"]) for t in params.tasks}
             reasons = Counter(x for t in params.tasks for x in played[run.label][t]["reasons"])
-            print(f"{name:>10} {run.label}: {int(m.sum())}/{n}  {per_task}  {dict(reasons)}")
+            kp = sum(played[run.label][t].get("keyposes", 0) for t in params.tasks)
+            pol = sum(played[run.label][t].get("policy_s", 0.0) for t in params.tasks)
+            cost = f"  policy {1000 * pol / kp:.0f} ms/keypose over {kp}" if kp else ""
+            print(f"{name:>10} {run.label}: {int(m.sum())}/{n}  {per_task}  {dict(reasons)}{cost}")
     base = next(iter(mats))
     for name, runs in mats.items():
         s = arm_summary(runs)

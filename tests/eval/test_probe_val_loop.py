@@ -75,3 +75,22 @@ def test_help_and_bad_arm_are_usage_errors():
     bad = subprocess.run([sys.executable, str(SCRIPT), "--arm", "a=no_such_run-0"], capture_output=True,
                          text=True, cwd=ROOT)
     assert bad.returncode == 2 and "unknown run 'no_such_run-0'" in bad.stderr
+
+
+def test_at_n_sets_ddim_steps_for_point_cloud_runs_only():
+    probe = _module()
+    params = from_dict(Params, resolve_profile("default", ROOT))
+    run = probe.parse_run(params, "3dda-0@2", "runs/train")
+    assert (run.label, run.variant, run.run_dir, run.sampling_steps) == ("3dda-0@2", "3dda", "runs/train/3dda-0", 2)
+    assert probe.with_steps(params, run).model.sampling_steps == 2
+    assert probe.with_steps(params, run).model_config("pointcloud").sampling_steps == 2
+    plain = probe.parse_run(params, "3dda:/tmp/x/train", "runs/train")
+    assert plain.sampling_steps is None and probe.with_steps(params, plain) is params
+    dev = probe.parse_run(params, "3dda:/tmp/x@y/train@3", "runs/train")
+    assert (dev.run_dir, dev.sampling_steps) == ("/tmp/x@y/train", 3)
+    assert probe.parse_run(params, "3dda:/tmp/x@y/train", "runs/train").sampling_steps is None
+    with pytest.raises(ValueError, match="samples no diffusion"):
+        probe.parse_run(params, "gnfactor-0@2", "runs/train")
+    for bad in ("3dda-0@0", "3dda-0@x", f"3dda-0@{params.model.diffusion_timesteps + 1}"):
+        with pytest.raises(ValueError, match="DDIM steps in"):
+            probe.parse_run(params, bad, "runs/train")
