@@ -56,10 +56,10 @@ def limit_table(episodes: pd.DataFrame, lengths: Mapping[str, int], max_keyposes
             limit = np.minimum(max_keyposes, episodes["task"].map(
                 lambda t, f=f, a=a: math.ceil(f * lengths[t]) + a).to_numpy())
             lost = int((won & (used > limit)).sum())
+            kept = int(np.minimum(used, limit).sum())
             rows.append({"factor": f, "extra": a, "successes": int(won.sum()), "lost": lost,
                          "lost_pts": 100.0 * lost / len(episodes), "keyposes": int(used.sum()),
-                         "kept": int(np.minimum(used, limit).sum()),
-                         "kept_pct": 100.0 * np.minimum(used, limit).sum() / used.sum()})
+                         "kept": kept, "kept_pct": 100.0 * kept / used.sum()})
     return pd.DataFrame(rows)
 
 

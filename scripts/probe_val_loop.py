@@ -21,8 +21,9 @@ their own range and the evaluation seeds stay below 1e6, so the probe replays no
 A run is a ``train_runs.runs`` name, read from ``<--runs-root>/<run>``, or ``VARIANT:DIR`` for a
 development run outside DVC. A suffix ``@N`` plays a point-cloud run with N DDIM sampling steps
 instead of ``model.sampling_steps`` (the trained weights are the same; only ``predict`` changes), so
-the cost and effect of fewer steps can be measured without retraining: ``3dda-0@2``. With ``--out``, per-episode results are written as JSON; runs already
-in that file are not played again (delete it after retraining a run).
+the cost and effect of fewer steps can be measured without retraining: ``3dda-0@2``. With
+``--out``, per-episode results are written as JSON; runs already in that file are not played again
+(delete it after retraining a run).
 
     python scripts/probe_val_loop.py --episodes 15 --arm base=3dda-0,3dda-1 \\
         --arm new=3dda:/tmp/dev/a/train,3dda:/tmp/dev/b/train --out /tmp/val_loop.json
@@ -88,15 +89,15 @@ def parse_run(params: Params, text: str, runs_root: str) -> RunSpec:
         steps = int(n)
     if ":" in text:
         variant, run_dir = text.split(":", 1)
-        get_variant(variant)  # raises, naming the known variants
     elif text in params.train_runs.runs:
         variant, run_dir = params.train_runs.runs[text].variant, f"{runs_root}/{text}"
     else:
         raise ValueError(f"unknown run {text!r}; train_runs.runs has: {', '.join(params.train_runs.runs)}, "
                          f"or give VARIANT:DIR")
-    if steps is not None and get_variant(variant).paradigm != "pointcloud":
-        raise ValueError(f"{label!r}: @N sets DDIM steps, and {variant} (the {get_variant(variant).paradigm} "
-                         f"paradigm) samples no diffusion")
+    paradigm = get_variant(variant).paradigm  # raises, naming the known variants
+    if steps is not None and paradigm != "pointcloud":
+        raise ValueError(f"{label!r}: @N sets DDIM steps, and {variant} (the {paradigm} paradigm) samples "
+                         f"no diffusion")
     return RunSpec(label, variant, run_dir, steps)
 
 
