@@ -89,10 +89,11 @@ model:
   pc_dim: 60
   pc_heads: 2
   diffusion_timesteps: 100
-  sampling_steps: 10
+  sampling_steps: 2
   diffusion_prediction: sample
   pc_position: pointer
   pointer_radius: 0.06
+  pointer_vertical_weight: 0.25
   pc_token_pool: 2
   voxel_adapter_width: 8
   hypernet_steps: 8

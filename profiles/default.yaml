@@ -53,10 +53,11 @@ model:                  # sizes; scene_bounds, image_size and psi_dim come from 
   pc_dim: 60
   pc_heads: 2
   diffusion_timesteps: 100
-  sampling_steps: 10
+  sampling_steps: 2     # x0 prediction: 2 DDIM steps matched 10 in closed loop (+1.5 +- 3.2) at -26% episode time (docs/experiments.md)
   diffusion_prediction: sample  # paper/3DDA: epsilon; at 1500 steps epsilon did not learn (see README)
   pc_position: pointer     # a choice among scene points + offset; regressing across the workspace missed long moves by 8 cm (docs/experiments.md)
   pointer_radius: 0.06     # anchor among the tokens near the top-scoring one, not between two cubes (docs/experiments.md)
+  pointer_vertical_weight: 0.25  # aim a raised target at the surface under it: +4.3 offline, +3.2 [+0.4, +6.0] closed loop over 8 seeds (docs/experiments.md)
   pc_token_pool: 2         # 16 x 16 scene tokens from the 32 x 32 map, the pointer among all 1024: +9 offline points over 128 x 128 (docs/experiments.md)
   voxel_adapter_width: 8   # HyperTASR 3D UNet 8-16-32-64; at 16 the distill ablation ran x1.36 its baseline (make bench)
   hypernet_steps: 8

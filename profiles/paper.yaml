@@ -21,6 +21,7 @@ model:
   pc_dim: 120
   pc_heads: 4
   diffusion_prediction: epsilon   # 3DDA predicts the noise
+  sampling_steps: 10              # epsilon prediction needs more DDIM steps than the default profile's x0 (2)
   pc_position: absolute           # 3DDA denoises the normalised world position
   pc_token_pool: 1                # one token per feature pixel (no pointer to refine)
 train:

@@ -75,6 +75,7 @@ def test_overlay_replaces_the_run_list():
         ({"model__voxel_size": 10}, "model.voxel_size"),
         ({"model__pointer_radius": -0.1}, "model.pointer_radius"),
         ({"model__pointer_radius": 2.0}, "model.pointer_radius"),
+        ({"model__pointer_vertical_weight": -0.5}, "model.pointer_vertical_weight"),
         ({"report__rollout_variant": "perceiver"}, "report.rollout_variant"),
         ({"val__per_task": 0}, "val.per_task"),
         ({"val__seed_start": 10_500_000}, "val.seed_start"),

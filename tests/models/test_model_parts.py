@@ -227,6 +227,25 @@ def test_pointer_loss_aims_at_the_token_nearest_the_target(tiny_cfg, tiny_backbo
     assert ((out["position"] >= lo) & (out["position"] <= hi)).all()
 
 
+def test_pointer_vertical_weight_aims_a_raised_target_at_the_surface_under_it():
+    """A target 10 cm above token A, and token B 6 cm to its side at its height: the plain 3D aim
+    prefers B; at weight 0.25 the height counts less, and the aim prefers A, under the target."""
+    import types
+
+    from hypertasr.models.pointcloud_policy import PointCloudPolicy
+
+    c = {"cand_pos": torch.tensor([[[0.0, 0.0, 0.0], [0.06, 0.0, 0.1], [0.5, 0.5, 0.5]]]),
+         "cand_mask": torch.tensor([[True, True, True]])}
+    target = torch.tensor([[0.0, 0.0, 0.1]])
+    at_a, at_b = torch.tensor([[8.0, 0.0, 0.0]]), torch.tensor([[0.0, 8.0, 0.0]])
+    loss = {}
+    for weight in (1.0, 0.25):
+        fake = types.SimpleNamespace(cfg=types.SimpleNamespace(pointer_sigma=0.02, pointer_vertical_weight=weight))
+        loss[weight] = [PointCloudPolicy._pointer_loss(fake, lg, c, target).item() for lg in (at_a, at_b)]
+    assert loss[1.0][1] < loss[1.0][0]
+    assert loss[0.25][0] < loss[0.25][1]
+
+
 def test_pointer_radius_anchors_on_one_cluster_not_between_two():
     """Two clusters of tokens, 0.3 m apart, with the scores split almost evenly: the soft anchor
     lands between them, the radius-limited one on the top-scoring cluster."""

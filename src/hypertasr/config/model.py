@@ -100,6 +100,11 @@ class ModelConfig:
     pointer_sigma: float = 0.02
     """pc_position "pointer": width (metres) of the Gaussian over the tokens' distances to the
     target that the pointer's cross-entropy aims at."""
+    pointer_vertical_weight: float = 1.0
+    """pc_position "pointer": weight of the height difference in the squared distances that the
+    pointer's aim is a Gaussian over (x and y weigh 1).  Below 1, a target in the air (a lift, a
+    pre-grasp above an object) aims at the tokens on the surface under it, not at whichever
+    tokens lie nearest it in 3D; 1 is the plain 3D distance."""
     pointer_radius: float = 0.0
     """pc_position "pointer": 0 takes the anchor as the softmax-weighted mean of every token's
     position; > 0 restricts that softmax to the tokens within this many metres of the top-scoring

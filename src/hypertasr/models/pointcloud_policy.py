@@ -241,8 +241,12 @@ class PointCloudPolicy(Policy):
 
     def _pointer_loss(self, logits: Tensor, c: dict[str, Tensor], target: Tensor) -> Tensor:
         """Cross-entropy from the pointer's logits to a Gaussian over each token's distance to the
-        world ``target`` (B, 3): the nearest candidates carry the most weight."""
-        d2 = (c["cand_pos"] - target[:, None]).square().sum(-1)
+        world ``target`` (B, 3): the nearest candidates carry the most weight.  The height
+        difference counts at ``pointer_vertical_weight``."""
+        d2 = (c["cand_pos"] - target[:, None]).square()
+        if self.cfg.pointer_vertical_weight != 1.0:
+            d2 = d2 * d2.new_tensor([1.0, 1.0, self.cfg.pointer_vertical_weight])
+        d2 = d2.sum(-1)
         aim = (-d2 / (2 * self.cfg.pointer_sigma ** 2)).masked_fill(~c["cand_mask"], float("-inf")).softmax(-1)
         logp = logits.log_softmax(-1).masked_fill(~c["cand_mask"], 0.0)
         return -(aim * logp).sum(-1).mean()
