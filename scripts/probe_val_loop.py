@@ -21,13 +21,13 @@ their own range and the evaluation seeds stay below 1e6, so the probe replays no
 A run is a ``train_runs.runs`` name, read from ``<--runs-root>/<run>``, or ``VARIANT:DIR`` for a
 development run outside DVC. A suffix ``@N`` plays a point-cloud run with N DDIM sampling steps
 instead of ``model.sampling_steps`` (the trained weights are the same; only ``predict`` changes), so
-the cost and effect of fewer steps can be measured without retraining: ``3dda-0@2``. With
+the cost and effect of the step count can be measured without retraining: ``3dda-0@10``. With
 ``--out``, per-episode results are written as JSON; runs already in that file are not played again
 (delete it after retraining a run).
 
     python scripts/probe_val_loop.py --episodes 15 --arm base=3dda-0,3dda-1 \\
         --arm new=3dda:/tmp/dev/a/train,3dda:/tmp/dev/b/train --out /tmp/val_loop.json
-    python scripts/probe_val_loop.py --arm steps10=3dda-0,3dda-1 --arm steps2=3dda-0@2,3dda-1@2
+    python scripts/probe_val_loop.py --arm steps2=3dda-0,3dda-1 --arm steps10=3dda-0@10,3dda-1@10
 """
 
 from __future__ import annotations
